@@ -1,0 +1,115 @@
+# SUR IV stack: every entry point. `make demo` and `make test` do their own setup.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+PYTHON   ?= python3
+VENV     := .venv
+PY       := $(VENV)/bin/python
+BUILD    := build
+PORT     ?= /dev/ttyACM0
+
+APT_PKGS := gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev avrdude \
+            python3-venv python3-dev build-essential pkg-config
+SUDO     := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+# ---------------------------------------------------------------- setup
+SETUP_STAMP := $(VENV)/.setup-stamp
+
+.PHONY: setup
+setup: $(SETUP_STAMP)
+
+$(BUILD)/.apt-stamp:
+	@mkdir -p $(BUILD)
+	@missing=""; for p in $(APT_PKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "setup: installing Debian packages:$$missing"; \
+	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
+	fi
+	@touch $@
+
+$(SETUP_STAMP): $(BUILD)/.apt-stamp requirements.txt pyproject.toml
+	@[ -x $(PY) ] || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $@
+
+# ---------------------------------------------------------------- generated MAVLink
+GEN      := $(BUILD)/gen
+DIALECT  := firmware/protocol/sur.xml
+MAVGEN_C := $(GEN)/c/sur/mavlink.h
+MAVGEN_PY:= $(GEN)/python/sur_mavlink.py
+
+$(MAVGEN_C) $(MAVGEN_PY) &: $(DIALECT) $(SETUP_STAMP) tools/gen_mavlink.py
+	$(PY) tools/gen_mavlink.py --xml $(DIALECT) --out $(GEN)
+
+.PHONY: mavlink
+mavlink: $(MAVGEN_C) $(MAVGEN_PY)
+
+# ---------------------------------------------------------------- firmware (avr-gcc)
+FW       := firmware/atmega2560
+AVR_DIR  := $(BUILD)/avr
+AVR_ELF  := $(AVR_DIR)/sur.elf
+CORE_SRC := $(wildcard $(FW)/core/*.c)
+AVR_SRC  := $(wildcard $(FW)/port/avr/*.c)
+FW_HDR   := $(wildcard $(FW)/core/*.h $(FW)/port/avr/*.h $(FW)/*.h)
+AVR_CFLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -std=gnu99 -Os -g \
+              -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes \
+              -ffunction-sections -fdata-sections -fshort-enums \
+              -I$(FW) -I$(FW)/core -I$(FW)/port/avr -I$(GEN)/c -I$(GEN)/c/sur
+AVR_LDFLAGS := -mmcu=atmega2560 -Wl,--gc-sections -Wl,-Map=$(AVR_DIR)/sur.map \
+               -Wl,--section-start=.mmcu=0x910000
+
+$(AVR_ELF): $(CORE_SRC) $(AVR_SRC) $(FW_HDR) $(MAVGEN_C) tools/fw_size.py
+	@mkdir -p $(AVR_DIR)
+	avr-gcc $(AVR_CFLAGS) $(CORE_SRC) $(AVR_SRC) $(AVR_LDFLAGS) -o $@ -lm
+	avr-objcopy -O ihex -R .eeprom -R .mmcu $@ $(AVR_DIR)/sur.hex
+	$(PY) tools/fw_size.py $@ --flash-max 65536 --ram-max 4096
+
+.PHONY: firmware
+firmware: $(AVR_ELF)
+
+# ---------------------------------------------------------------- native build (cffi)
+.PHONY: native native-asan
+native: $(SETUP_STAMP) $(MAVGEN_C)
+	$(PY) -m hil.native_build --variant plain
+native-asan: $(SETUP_STAMP) $(MAVGEN_C)
+	$(PY) -m hil.native_build --variant asan
+
+# ---------------------------------------------------------------- simavr runner (cffi)
+.PHONY: avrsim
+avrsim: $(SETUP_STAMP)
+	$(PY) -m hil.avr_build
+
+# ---------------------------------------------------------------- tests, demo, bench
+ASAN_LIB = $(shell gcc -print-file-name=libasan.so)
+UBSAN_LIB = $(shell gcc -print-file-name=libubsan.so)
+
+.PHONY: test
+test: setup firmware native native-asan avrsim
+	$(PY) -m pytest -q
+	@echo "== native core under AddressSanitizer + UndefinedBehaviorSanitizer"
+	LD_PRELOAD="$(ASAN_LIB) $(UBSAN_LIB)" ASAN_OPTIONS=detect_leaks=0 \
+	  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 SUR_NATIVE_VARIANT=asan \
+	  $(PY) -m pytest -q -m native tests
+
+.PHONY: demo
+demo: setup firmware avrsim
+	$(PY) -m hil.demo --out $(BUILD)/demo
+
+.PHONY: bench
+bench: setup firmware native avrsim
+	$(PY) -m bench.run --out $(BUILD)/bench
+
+.PHONY: flash
+flash: firmware
+	avrdude -c wiring -p atmega2560 -P $(PORT) -b 115200 -D -U flash:w:$(AVR_DIR)/sur.hex:i
+
+.PHONY: clean
+clean:
+	rm -rf $(BUILD)
+
+.PHONY: help
+help:
+	@echo "make demo    plan, upload and swim the paper's pool mission in the simulator"
+	@echo "make test    every test (sets itself up on a fresh Debian 12 machine)"
+	@echo "make setup | firmware | native | bench | flash PORT=/dev/ttyACM0 | clean"

@@ -1,0 +1,1 @@
+"""Hardware-in-the-loop: everything that stands in for the world around the firmware."""
