@@ -1,0 +1,382 @@
+"""Run the real ATmega2560 image in simavr, cycle-true, and bridge its UARTs.
+
+    with AvrSim("build/avr/sur.elf") as sim:
+        port = sim.open_pty(0)          # /dev/pts/N, raw, for pyserial/pymavlink
+        sim.feed(2, imu_bytes)          # USART2 <- bytes
+        sim.start(pace=1.0)             # background thread, paced to the wall clock
+        ...
+        out = sim.take(1)               # USART1 -> bytes since the last take
+
+The run loop is C (hil/avr_shim.c, built by hil.avr_build); every method here
+is safe to call from another thread while a background run is going.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+from hil import avr_build
+
+__all__ = ["AvrSim", "AvrError", "AvrHalted", "Symbol"]
+
+# simavr cpu states (sim_avr.h)
+_STATES = {0: "limbo", 1: "stopped", 2: "running", 3: "sleeping", 4: "step",
+           5: "step-done", 6: "done", 7: "crashed"}
+_LOG_ERROR = 2
+_DATA_BASE = 0x800000   # avr-gcc's offset of the data space in ELF addresses
+_EEPROM_BASE = 0x810000
+
+
+class AvrError(RuntimeError):
+    """Anything the runner cannot do: bad image, bad argument, core halted."""
+
+
+class AvrHalted(AvrError):
+    """The simulated core stopped (sleep with interrupts off, or a crash)."""
+
+
+@dataclass(frozen=True)
+class Symbol:
+    name: str
+    address: int        # data-space address for RAM symbols, byte address for flash
+    size: int           # 0 when the ELF does not say
+    kind: str           # avr-nm type letter (T, D, B, ...)
+    space: str          # "data", "flash", "eeprom" or "abs"
+
+
+class AvrSim:
+    """One simulated ATmega2560 running an ELF image.
+
+    elf_path: image built with the simavr .mmcu section (see ../shared/SIMAVR.md);
+    mmcu, frequency: used only when the image has no .mmcu section.
+    log_level: simavr log level (2 = errors, 3 = warnings, 4 = trace);
+    messages at level <= 2 also go to stderr, all are kept for log().
+    """
+
+    UARTS = 4
+
+    def __init__(self, elf_path, *, mmcu: str = "atmega2560", frequency: int = 16_000_000,
+                 log_level: int = _LOG_ERROR):
+        self._mod = avr_build.load()
+        self._ffi, self._lib = self._mod.ffi, self._mod.lib
+        self.elf_path = Path(elf_path)
+        err = self._ffi.new("char[]", 1024)
+        if not self.elf_path.is_file():
+            raise AvrError(f"AVR image {self.elf_path} does not exist")
+        s = self._lib.avrs_new(str(self.elf_path).encode(), mmcu.encode(), frequency,
+                               log_level, err, len(err))
+        if s == self._ffi.NULL:
+            raise AvrError(self._ffi.string(err).decode(errors="replace"))
+        self._s = s
+        self._thread: threading.Thread | None = None
+        self._thread_stop = threading.Event()
+        self._thread_error: BaseException | None = None
+        self._symbols: dict[str, Symbol] | None = None
+        self._ptys: dict[int, str] = {}
+
+    # ------------------------------------------------------------ life cycle
+    def close(self) -> None:
+        """Stops a background run and frees the core (and its ptys)."""
+        if self._s is None:
+            return
+        try:
+            self.stop(raise_error=False)
+        finally:
+            self._lib.avrs_free(self._s)
+            self._s = None
+
+    def __enter__(self) -> "AvrSim":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    def _core(self):
+        if self._s is None:
+            raise AvrError("the simulator is closed")
+        return self._s
+
+    # ------------------------------------------------------------ clock
+    @property
+    def frequency(self) -> int:
+        """Core clock in Hz (from the image's .mmcu section)."""
+        return int(self._lib.avrs_frequency(self._core()))
+
+    @property
+    def mmcu(self) -> str:
+        return self._ffi.string(self._lib.avrs_mmcu(self._core())).decode()
+
+    @property
+    def cycle(self) -> int:
+        """Simulated cycles since power-on (resets do not clear it)."""
+        return int(self._lib.avrs_cycle(self._core()))
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time since power-on, cycle / frequency."""
+        return self.cycle / self.frequency
+
+    @property
+    def pc(self) -> int:
+        """Program counter as a byte address."""
+        return int(self._lib.avrs_pc(self._core()))
+
+    @property
+    def state(self) -> str:
+        """simavr cpu state: 'running', 'sleeping', 'done', 'crashed', ..."""
+        return _STATES.get(self._lib.avrs_state(self._core()), "unknown")
+
+    @property
+    def resets(self) -> int:
+        """Resets since load (reset() calls and watchdog resets)."""
+        return int(self._lib.avrs_reset_count(self._core()))
+
+    @property
+    def running(self) -> bool:
+        """True while a background run (start()) is going."""
+        return self._thread is not None and self._thread.is_alive()
+
+    # ------------------------------------------------------------ running
+    def run_cycles(self, n: int, pace: float | None = None) -> int:
+        """Runs n cycles; returns the cycles actually run.
+
+        pace: None or 0 runs as fast as possible; 1.0 keeps simulated time with
+        the wall clock (2.0 twice as fast). A sleeping core stops exactly at the
+        deadline; a running one may finish its last instruction (<= 4 cycles over).
+        Raises AvrHalted if the core stops, AvrError during a background run.
+        """
+        if self.running:
+            raise AvrError("run_cycles() during a background run; stop() first")
+        return self._run(int(n), pace)
+
+    def run_seconds(self, seconds: float, pace: float | None = None) -> int:
+        """run_cycles() for round(seconds * frequency) cycles."""
+        return self.run_cycles(round(seconds * self.frequency), pace)
+
+    def _run(self, n: int, pace: float | None) -> int:
+        if n < 0:
+            raise AvrError(f"cannot run a negative number of cycles ({n})")
+        s = self._core()
+        start = self._lib.avrs_cycle(s)
+        rc = self._lib.avrs_run(s, n, float(pace or 0.0))
+        ran = int(self._lib.avrs_cycle(s) - start)
+        if rc == self._lib.AVRS_RUN_HALTED:
+            log = self.log().strip()
+            raise AvrHalted(f"AVR core {self.state} at pc 0x{self.pc:05x}, cycle {self.cycle}"
+                            + (f": {log}" if log else ""))
+        return ran
+
+    def start(self, pace: float | None = 1.0, chunk_s: float = 0.01) -> None:
+        """Runs in a background thread, chunk_s of simulated time per C call,
+        until stop(). pace as in run_cycles (default 1.0: real time)."""
+        if self.running:
+            raise AvrError("already running in the background")
+        chunk = max(1, round(chunk_s * self.frequency))
+        self._thread_stop.clear()
+        self._thread_error = None
+
+        def loop():
+            try:
+                while not self._thread_stop.is_set():
+                    self._run(chunk, pace)
+            except BaseException as exc:  # reported by stop()
+                self._thread_error = exc
+
+        self._thread = threading.Thread(target=loop, name=f"avrsim-{self.elf_path.name}",
+                                        daemon=True)
+        self._thread.start()
+
+    def stop(self, raise_error: bool = True) -> None:
+        """Ends a background run and joins its thread. Re-raises an error the
+        run ended with (e.g. AvrHalted) unless raise_error is False."""
+        t = self._thread
+        if t is not None:
+            self._thread_stop.set()
+            if self._s is not None:
+                self._lib.avrs_stop(self._s)
+            t.join()
+            self._thread = None
+        err, self._thread_error = self._thread_error, None
+        if err is not None and raise_error:
+            raise err
+
+    @property
+    def background_error(self) -> BaseException | None:
+        """The exception a background run ended with, if it ended by itself."""
+        return self._thread_error
+
+    def reset(self) -> None:
+        """avr_reset(): core and peripherals reset, EEPROM and cycle count kept.
+        Works during a background run (takes effect at the next housekeeping
+        point, within a few thousand cycles)."""
+        self._lib.avrs_reset(self._core())
+
+    # ------------------------------------------------------------ UARTs
+    def _uart(self, i: int) -> int:
+        if not 0 <= i < self.UARTS:
+            raise AvrError(f"no UART {i} (the ATmega2560 has USART0..3)")
+        return i
+
+    def feed(self, i: int, data: bytes) -> None:
+        """Queues bytes for USART i's receiver. They enter simavr's 63-byte FIFO
+        as it drains, at the line rate; bytes wait while RXEN is off."""
+        data = bytes(data)
+        if not data:
+            return
+        if self._lib.avrs_feed(self._core(), self._uart(i), data, len(data)) < 0:
+            raise AvrError(f"UART{i} receive queue full ({self._lib.AVRS_RXQ_MAX} bytes)")
+
+    def rx_pending(self, i: int) -> int:
+        """Bytes fed to USART i that have not entered the UART yet."""
+        return int(self._lib.avrs_rx_pending(self._core(), self._uart(i)))
+
+    def take(self, i: int) -> bytes:
+        """Bytes USART i transmitted since the last take (empty for a pty-bridged UART)."""
+        s, u = self._core(), self._uart(i)
+        buf = self._ffi.new("uint8_t[]", 65536)
+        parts = []
+        while True:
+            n = self._lib.avrs_take(s, u, buf, len(buf))
+            if n <= 0:
+                break
+            parts.append(bytes(self._ffi.buffer(buf, n)))
+            if n < len(buf):
+                break
+        return b"".join(parts)
+
+    def tx_dropped(self, i: int) -> int:
+        """Output bytes of USART i dropped because nobody took them."""
+        return int(self._lib.avrs_tx_dropped(self._core(), self._uart(i)))
+
+    def open_pty(self, i: int = 0) -> str:
+        """Bridges USART i to a new pty in raw mode; returns the slave path
+        (/dev/pts/N). Its output then goes to the pty instead of take().
+        Open the port with pyserial before the firmware talks (opening flushes)."""
+        if i in self._ptys:
+            return self._ptys[i]
+        name = self._ffi.new("char[]", 128)
+        if self._lib.avrs_open_pty(self._core(), self._uart(i), name, len(name)) < 0:
+            raise AvrError(f"cannot open a pty for UART{i}")
+        self._ptys[i] = self._ffi.string(name).decode()
+        return self._ptys[i]
+
+    # ------------------------------------------------------------ memories
+    @property
+    def eeprom_size(self) -> int:
+        return int(self._lib.avrs_eeprom_size(self._core()))
+
+    def eeprom_read(self, offset: int = 0, n: int | None = None) -> bytes:
+        """The EEPROM image (all 4096 bytes by default)."""
+        size = self.eeprom_size
+        n = size - offset if n is None else n
+        if offset < 0 or n <= 0 or offset + n > size:
+            raise AvrError(f"EEPROM read {offset}+{n} outside 0..{size}")
+        buf = self._ffi.new("uint8_t[]", n)
+        if self._lib.avrs_eeprom_read(self._core(), buf, offset, n) < 0:
+            raise AvrError("EEPROM read failed")
+        return bytes(self._ffi.buffer(buf, n))
+
+    def eeprom_write(self, data: bytes, offset: int = 0) -> None:
+        """Writes bytes into the EEPROM image at offset (as a programmer would)."""
+        data = bytes(data)
+        size = self.eeprom_size
+        if offset < 0 or not data or offset + len(data) > size:
+            raise AvrError(f"EEPROM write {offset}+{len(data)} outside 0..{size}")
+        if self._lib.avrs_eeprom_write(self._core(), data, offset, len(data)) < 0:
+            raise AvrError("EEPROM write failed")
+
+    @property
+    def ramend(self) -> int:
+        """Last data-space address (0x21FF on the ATmega2560)."""
+        return int(self._lib.avrs_ramend(self._core()))
+
+    def read_ram(self, addr: int, n: int) -> bytes:
+        """n bytes of the data space (registers, I/O, SRAM) from addr."""
+        if addr < 0 or n < 0 or addr + n > self.ramend + 1:
+            raise AvrError(f"data read 0x{addr:04x}+{n} outside 0..0x{self.ramend:04x}")
+        buf = self._ffi.new("uint8_t[]", max(n, 1))
+        self._lib.avrs_read_ram(self._core(), addr, buf, n)
+        return bytes(self._ffi.buffer(buf, n))
+
+    def markers(self) -> list[tuple[int, int]]:
+        """(cycle, value) of each GPIOR0 write since the last call, oldest first."""
+        s = self._core()
+        cyc = self._ffi.new("uint64_t[]", 4096)
+        val = self._ffi.new("uint8_t[]", 4096)
+        out: list[tuple[int, int]] = []
+        while True:
+            n = self._lib.avrs_markers(s, cyc, val, 4096)
+            out.extend((int(cyc[k]), int(val[k])) for k in range(n))
+            if n < 4096:
+                return out
+
+    def log(self) -> str:
+        """simavr messages since the last call."""
+        buf = self._ffi.new("char[]", self._lib.AVRS_LOG_MAX + 1)
+        n = self._lib.avrs_log(self._core(), buf, len(buf))
+        return bytes(self._ffi.buffer(buf, n)).decode(errors="replace")
+
+    # ------------------------------------------------------------ symbols
+    def symbols(self) -> dict[str, Symbol]:
+        """The image's defined symbols (via avr-nm), data symbols in data-space addresses."""
+        if self._symbols is None:
+            self._symbols = read_symbols(self.elf_path)
+        return self._symbols
+
+    def symbol(self, name: str) -> Symbol:
+        try:
+            return self.symbols()[name]
+        except KeyError:
+            raise AvrError(f"no symbol {name!r} in {self.elf_path}") from None
+
+    def read_symbol(self, name: str, n: int | None = None) -> bytes:
+        """The bytes of a RAM variable (its ELF size unless n is given)."""
+        sym = self.symbol(name)
+        if sym.space != "data":
+            raise AvrError(f"{name} is not in RAM ({sym.space})")
+        return self.read_ram(sym.address, sym.size if n is None else n)
+
+
+def read_symbols(elf_path) -> dict[str, Symbol]:
+    """Defined symbols of an AVR ELF via `avr-nm -S`."""
+    nm = shutil.which("avr-nm")
+    if nm is None:
+        raise AvrError("avr-nm not found (install binutils-avr)")
+    res = subprocess.run([nm, "-S", "--defined-only", str(elf_path)],
+                         capture_output=True, text=True, timeout=30)
+    if res.returncode != 0:
+        raise AvrError(f"avr-nm {elf_path}: {res.stderr.strip()}")
+    out: dict[str, Symbol] = {}
+    for line in res.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 4:
+            addr_s, size_s, kind, name = parts
+            size = int(size_s, 16)
+        elif len(parts) == 3:
+            addr_s, kind, name = parts
+            size = 0
+        else:
+            continue
+        addr = int(addr_s, 16)
+        if kind in "aA" and addr < _DATA_BASE:
+            space = "abs"
+        elif _DATA_BASE <= addr < _EEPROM_BASE:
+            space, addr = "data", addr - _DATA_BASE
+        elif _EEPROM_BASE <= addr < _EEPROM_BASE + 0x10000:
+            space, addr = "eeprom", addr - _EEPROM_BASE
+        elif kind in "WwNn" and addr < 0x10000 and name.startswith("__"):
+            space = "abs"   # linker-defined values such as __stack
+        else:
+            space = "flash"
+        out[name] = Symbol(name, addr, size, kind, space)
+    return out

@@ -1,0 +1,101 @@
+/* avr_shim.h: a small C layer over simavr 1.6 that runs an ATmega2560 image
+ * cycle-true and exchanges its UART bytes, EEPROM and marker writes with a host.
+ *
+ * One avrs_t owns one simulated core. All functions are thread-safe: any call
+ * that touches the core waits until the run loop reaches its next housekeeping
+ * point (every AVRS_POLL_CYCLES simulated cycles, or a pacing sleep), so a
+ * Python thread can run avrs_run() in the background while another thread
+ * feeds, takes, resets or reads EEPROM. Errors are negative return values
+ * (-1 unless stated); avrs_error() holds the last message.
+ *
+ * This header is also the cffi cdef (hil/avr_build.py drops the preprocessor
+ * lines), so it holds only plain declarations.
+ */
+#ifndef AVR_SHIM_H
+#define AVR_SHIM_H
+
+#include <stdint.h>
+
+typedef struct avrs avrs_t;
+
+/* Sizes and intervals. */
+enum {
+    AVRS_UARTS = 4,
+    AVRS_POLL_CYCLES = 2000,     /* housekeeping: RX top-up, pty, pacing, stop */
+    AVRS_RXQ_MAX = 1 << 20,      /* bytes queued per UART for RX */
+    AVRS_TXQ_MAX = 1 << 24,      /* output bytes kept per UART until taken */
+    AVRS_MARK_MAX = 1 << 16,     /* GPIOR0 records kept */
+    AVRS_LOG_MAX = 1 << 14,      /* simavr log characters kept */
+};
+
+/* Results of avrs_run(). */
+enum {
+    AVRS_RUN_DONE = 0,      /* ran the requested cycles */
+    AVRS_RUN_STOPPED = 1,   /* avrs_stop() was called */
+    AVRS_RUN_HALTED = 2,    /* the core stopped: sleep with interrupts off, or crashed */
+};
+
+/* Loads an ELF image. mmcu_default is used when the image has no .mmcu
+ * section (NULL: "atmega2560"); freq_default likewise (0: 16 MHz).
+ * Returns NULL on failure and writes a message into err (errlen bytes). */
+avrs_t *avrs_new(const char *elf_path, const char *mmcu_default,
+                 uint32_t freq_default, int log_level, char *err, int errlen);
+void avrs_free(avrs_t *s);
+
+const char *avrs_mmcu(avrs_t *s);
+uint32_t avrs_frequency(avrs_t *s);
+uint64_t avrs_cycle(avrs_t *s);
+uint32_t avrs_pc(avrs_t *s);
+/* simavr cpu state (cpu_Running = 2, cpu_Sleeping = 3, cpu_Done = 6, cpu_Crashed = 7). */
+int avrs_state(avrs_t *s);
+/* Number of resets so far (avrs_reset and watchdog). */
+uint32_t avrs_reset_count(avrs_t *s);
+
+/* Runs n cycles (a sleeping core stops exactly at the deadline; a running one
+ * may finish its last instruction, a few cycles over). pace > 0 paces
+ * simulated time to pace x the wall clock; pace <= 0 runs as fast as possible.
+ * Returns AVRS_RUN_*. */
+int avrs_run(avrs_t *s, uint64_t n, double pace);
+/* Makes a running avrs_run() return AVRS_RUN_STOPPED at its next
+ * housekeeping point; also makes the next avrs_run() return at once if no run
+ * is going (cleared by avrs_run on return). */
+void avrs_stop(avrs_t *s);
+
+/* avr_reset(): core and peripherals reset, EEPROM and cycle counter kept,
+ * queued RX bytes kept (they arrive once the firmware enables RXEN again). */
+void avrs_reset(avrs_t *s);
+
+/* UART i (0..3). feed queues bytes for RX (returns n, or -1 if the queue is
+ * full: it holds AVRS_RXQ_MAX bytes); bytes enter simavr's 63-byte FIFO while it
+ * has room and the receiver is enabled. take copies up to max bytes of output
+ * collected since the last take and returns the count. */
+int avrs_feed(avrs_t *s, int uart, const uint8_t *data, int n);
+int avrs_rx_pending(avrs_t *s, int uart);
+int avrs_take(avrs_t *s, int uart, uint8_t *buf, int max);
+/* Output bytes dropped because nobody took them (buffer cap AVRS_TXQ_MAX). */
+uint64_t avrs_tx_dropped(avrs_t *s, int uart);
+
+/* Bridges UART i to a new pty (raw mode); its output then goes to the pty,
+ * not to avrs_take. Writes the slave path into name. Returns 0 or -1. */
+int avrs_open_pty(avrs_t *s, int uart, char *name, int namelen);
+
+/* EEPROM image access (whole bytes, offset + n <= avrs_eeprom_size). */
+int avrs_eeprom_size(avrs_t *s);
+int avrs_eeprom_read(avrs_t *s, uint8_t *buf, int offset, int n);
+int avrs_eeprom_write(avrs_t *s, const uint8_t *buf, int offset, int n);
+
+/* Data space (registers, I/O, SRAM) read, addr + n <= ramend + 1. */
+int avrs_read_ram(avrs_t *s, uint32_t addr, uint8_t *buf, int n);
+int avrs_ramend(avrs_t *s);
+
+/* GPIOR0 (data address 0x3E) write log: copies up to max (cycle, value)
+ * records, oldest first, removes them and returns the count. The log holds
+ * AVRS_MARK_MAX records; older ones are overwritten (avrs_marks_lost counts). */
+int avrs_markers(avrs_t *s, uint64_t *cycles, uint8_t *values, int max);
+uint64_t avrs_marks_lost(avrs_t *s);
+
+/* simavr log messages collected since the last call (up to max-1 chars,
+ * NUL terminated); returns the length. */
+int avrs_log(avrs_t *s, char *buf, int max);
+
+#endif
