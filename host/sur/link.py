@@ -1,0 +1,179 @@
+"""A MAVLink 2 link to the robot over anything pyserial's ``serial_for_url`` opens.
+
+    with Link("/dev/ttyUSB0") as link:          # or /dev/pts/N, loop://, socket://host:port
+        hb = link.wait_heartbeat(3.0)
+        link.send(link.mav.MAVLink_mission_request_list_message(...))
+        msg = link.recv({"MISSION_COUNT"}, timeout_s=1.5)
+
+We are a ground station: system id 255, component id 190 (MAV_COMP_ID_MISSIONPLANNER).
+Every message from our own system id is ignored, so the echo of ``loop://`` or of a
+half-duplex adapter never passes for an answer, and so is any message addressed
+(``target_system``) to another system. The link never prints; it raises
+:class:`~sur.errors.LinkError` when the port fails and returns ``None`` from :meth:`recv`
+when nothing matching arrived in time.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+from types import ModuleType
+from typing import Callable, Iterable
+
+import serial
+
+from . import dialect
+from .errors import LinkError, LinkTimeout
+
+GCS_SYSID = 255
+GCS_COMPID = 190  # MAV_COMP_ID_MISSIONPLANNER
+DEFAULT_BAUD = 115200
+READ_SLICE_S = 0.02  # how long one serial read may block while waiting for an answer
+
+
+class Link:
+    """One open port, one MAVLink parser, one target system.
+
+    ``target_system`` / ``target_component`` are None until :meth:`wait_heartbeat` has seen
+    the robot (or the caller sets them).
+    """
+
+    def __init__(self, url: str, baudrate: int = DEFAULT_BAUD, *, mav: ModuleType | None = None,
+                 sysid: int = GCS_SYSID, compid: int = GCS_COMPID):
+        try:
+            ser = serial.serial_for_url(url, baudrate=baudrate, timeout=READ_SLICE_S, write_timeout=2.0)
+        except (serial.SerialException, OSError, ValueError) as e:
+            raise LinkError(_open_error(url, e)) from None
+        self._setup(ser, url, mav, sysid, compid)
+
+    @classmethod
+    def from_serial(cls, ser, *, name: str | None = None, mav: ModuleType | None = None,
+                    sysid: int = GCS_SYSID, compid: int = GCS_COMPID) -> "Link":
+        """Wrap an already open serial-like object: ``read(n) -> bytes`` that returns within
+        a short timeout, ``write(bytes)``, optionally ``in_waiting``, ``flush()``, ``close()``.
+        :meth:`close` closes it."""
+        link = cls.__new__(cls)
+        link._setup(ser, name or getattr(ser, "name", None) or getattr(ser, "port", None) or repr(ser),
+                    mav, sysid, compid)
+        return link
+
+    def _setup(self, ser, name, mav, sysid, compid):
+        self.ser = ser
+        self.name = str(name)
+        self.dialect = mav if mav is not None else dialect.load()
+        self.mav = self.dialect.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True  # bad CRC or unknown ids become BAD_DATA, not exceptions
+        self.sysid = sysid
+        self.compid = compid
+        self.target_system: int | None = None
+        self.target_component: int | None = None
+        self.heartbeat = None  # the robot's last HEARTBEAT seen by wait_heartbeat
+        self._pending: collections.deque = collections.deque()
+        self.bytes_in = 0
+        self.bytes_out = 0
+
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        ser, self.ser = getattr(self, "ser", None), None
+        if ser is not None:
+            try:
+                ser.close()
+            except Exception:
+                pass
+
+    def __enter__(self) -> "Link":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ sending
+    def send(self, msg) -> None:
+        """Pack ``msg`` (a dialect ``MAVLink_*_message``) as MAVLink 2 from us and write it."""
+        if self.ser is None:
+            raise LinkError(f"{self.name}: link is closed")
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        try:
+            self.ser.write(buf)
+            flush = getattr(self.ser, "flush", None)
+            if flush is not None:
+                flush()
+        except (serial.SerialException, OSError) as e:
+            raise LinkError(f"{self.name}: write failed: {e}") from None
+        self.bytes_out += len(buf)
+
+    # ------------------------------------------------------------------ receiving
+    def _read_some(self) -> None:
+        """Read what is there (blocking at most about READ_SLICE_S) and parse it."""
+        try:
+            n = getattr(self.ser, "in_waiting", 0) or 1
+            data = self.ser.read(n)
+        except (serial.SerialException, OSError) as e:
+            raise LinkError(f"{self.name}: read failed: {e}") from None
+        if not data:
+            return
+        self.bytes_in += len(data)
+        msgs = self.mav.parse_buffer(data)
+        if msgs:
+            self._pending.extend(msgs)
+
+    def _from_robot(self, msg) -> bool:
+        if msg.get_type() == "BAD_DATA":
+            return False
+        src = msg.get_srcSystem()
+        if src == self.sysid:
+            return False
+        if self.target_system is not None and src != self.target_system:
+            return False
+        to = getattr(msg, "target_system", None)
+        if to is not None and to not in (0, self.sysid):
+            return False
+        return True
+
+    def recv(self, types: str | Iterable[str], timeout_s: float,
+             pred: Callable[[object], bool] | None = None):
+        """The first message of one of ``types`` (names like ``"MISSION_ACK"``) from the
+        robot that satisfies ``pred``, or None after ``timeout_s`` seconds.
+
+        Messages that do not match are consumed and dropped.
+        """
+        if self.ser is None:
+            raise LinkError(f"{self.name}: link is closed")
+        wanted = {types} if isinstance(types, str) else set(types)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            while self._pending:
+                msg = self._pending.popleft()
+                if msg.get_type() in wanted and self._from_robot(msg) and (pred is None or pred(msg)):
+                    return msg
+            if time.monotonic() >= deadline:
+                return None
+            self._read_some()
+
+    def wait_heartbeat(self, timeout_s: float):
+        """Wait for a HEARTBEAT of a vehicle (not a ground station) and take its system and
+        component id as the target. Raises :class:`LinkTimeout` when none arrives."""
+        gcs = self.dialect.MAV_TYPE_GCS
+        hb = self.recv("HEARTBEAT", timeout_s, pred=lambda m: m.type != gcs)
+        if hb is None:
+            raise LinkTimeout(f"{self.name}: timeout: no HEARTBEAT from the robot within {timeout_s:g} s "
+                              f"(is it powered, on this port, at this baud rate?)")
+        self.target_system = hb.get_srcSystem()
+        self.target_component = hb.get_srcComponent()
+        self.heartbeat = hb
+        return hb
+
+
+def _open_error(url: str, e: Exception) -> str:
+    text = str(e)
+    errno = getattr(e, "errno", None)
+    if errno == 2 or "No such file" in text:
+        return f"cannot open {url}: no such port"
+    if errno == 13 or "Permission denied" in text:
+        return f"cannot open {url}: permission denied (are you in the dialout group?)"
+    if errno == 16 or "busy" in text.lower():
+        return f"cannot open {url}: port busy (another program has it open)"
+    if "Connection refused" in text:
+        return f"cannot open {url}: connection refused"
+    return f"cannot open {url}: {text}"
