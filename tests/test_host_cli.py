@@ -1,0 +1,387 @@
+"""The host tool `sur` on bad input and unhelpful robots, and its exact item encoding.
+
+Mission *success* is tested against the real firmware (native build and simavr) elsewhere.
+Here the far end is either nothing (`loop://`, a missing port) or a scripted pty peer that
+only ever fails the protocol in one chosen way (silent, rejecting, stalling), so each test
+shows one failure: its exit code, the message on stderr naming the cause, and that nothing
+was written (no output file, the robot's port untouched when the input is bad).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import subprocess
+import sys
+import threading
+import time
+import tty
+from pathlib import Path
+
+import pytest
+
+from sur import dialect, mission, wpl
+from sur.cli import main
+from sur.errors import InputFileError, LinkTimeout, SurError
+from sur.link import Link
+from sur.wpl import MissionItem
+
+REPO = Path(__file__).resolve().parents[1]
+MAV = dialect.load()
+
+GOOD = ("QGC WPL 110\n"
+        "0\t0\t1\t16\t0\t0\t0\t0\t0.5\t0.25\t0.3\t1\n"
+        "1\t0\t1\t16\t0\t0\t0\t0\t2.5\t1.5\t0.3\t1\n"
+        "2\t0\t1\t16\t0\t0\t0\t0\t0.0\t0.0\t0.1\t1\n")
+
+
+def run(capsys, *argv):
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def write(tmp_path, text, name="m.waypoints"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+# ---------------------------------------------------------------------- a scripted peer on a pty
+class Peer(threading.Thread):
+    """A MAVLink node (system 1, component 1, MAV_TYPE_SUBMARINE) on the master side of a pty.
+
+    It records every message the host sends and answers through ``script``: a dict from a
+    message type to a function(msg) returning the messages to send back. With ``heartbeat``
+    it sends HEARTBEAT every ``hb_period_s``. It never completes a mission transfer.
+    """
+
+    def __init__(self, script=None, heartbeat=True, hb_period_s=0.1):
+        super().__init__(daemon=True)
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        self.path = os.ttyname(self.slave)
+        self.mav = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.mav.robust_parsing = True
+        self.script = script or {}
+        self.heartbeat = heartbeat
+        self.hb_period_s = hb_period_s
+        self.received = []
+        self.rx_bytes = 0
+        self._halt = threading.Event()
+
+    def send(self, msg):
+        os.write(self.master, msg.pack(self.mav))
+        self.mav.seq = (self.mav.seq + 1) % 256
+
+    def types(self):
+        return [m.get_type() for m in self.received]
+
+    def run(self):
+        next_hb = 0.0
+        while not self._halt.is_set():
+            now = time.monotonic()
+            if self.heartbeat and now >= next_hb:
+                self.send(MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_SUBMARINE, MAV.MAV_AUTOPILOT_GENERIC,
+                                                        0, 0, MAV.MAV_STATE_STANDBY, 3))
+                next_hb = now + self.hb_period_s
+            r, _, _ = select.select([self.master], [], [], 0.01)
+            if not r:
+                continue
+            data = os.read(self.master, 4096)
+            self.rx_bytes += len(data)
+            for m in self.mav.parse_buffer(data) or []:
+                if m.get_type() == "BAD_DATA":
+                    continue
+                self.received.append(m)
+                for reply in self.script.get(m.get_type(), lambda m: [])(m):
+                    self.send(reply)
+
+    def close(self):
+        self._halt.set()
+        self.join(2)
+        os.close(self.master)
+        os.close(self.slave)
+
+
+@pytest.fixture
+def peer_factory():
+    peers = []
+
+    def make(**kw):
+        p = Peer(**kw)
+        p.start()
+        peers.append(p)
+        return p
+
+    yield make
+    for p in peers:
+        p.close()
+
+
+def ack(result):
+    return lambda m: [MAV.MAVLink_mission_ack_message(255, 190, result, MAV.MAV_MISSION_TYPE_MISSION)]
+
+
+# ---------------------------------------------------------------------- malformed mission files
+@pytest.mark.parametrize("text, cause", [
+    ("QGC WPL 100\n0\t0\t1\t16\t0\t0\t0\t0\t0.5\t0.25\t0.3\t1\n",
+     ":1: expected the header 'QGC WPL 110', found 'QGC WPL 100'"),
+    ("", ": empty file, expected the header 'QGC WPL 110'"),
+    (GOOD + "3\t0\t1\t16\t0\t0\t0\t0.5\t0.25\t0.3\t1\n", ":5: expected 12 fields, found 11"),
+    (GOOD.replace("2.5", "2,5"), ":3: not a number: could not convert string to float: '2,5'"),
+    (GOOD.replace("0.5\t0.25", "nan\t0.25"), ":2: x is nan, must be a finite number of metres"),
+    (GOOD.replace("1.5\t0.3", "1.5\tinf"), ":3: z is inf, must be a finite number of metres"),
+    (GOOD.replace("2\t0\t1", "3\t0\t1"), ":4: item index 3, expected 2"),
+])
+def test_upload_malformed_file_exits_3_names_line_and_never_touches_the_port(capsys, tmp_path, peer_factory,
+                                                                            text, cause):
+    robot = peer_factory()
+    f = write(tmp_path, text)
+    rc, out, err = run(capsys, "upload", str(f), "--port", robot.path, "--timeout", "0.2")
+    assert rc == 3
+    assert err == f"sur: {f}{cause}\n"
+    assert out == ""
+    time.sleep(0.05)
+    assert robot.rx_bytes == 0  # the file is checked before the port is opened: nothing sent
+
+
+def test_upload_missing_mission_file_exits_3(capsys, tmp_path):
+    rc, _, err = run(capsys, "upload", str(tmp_path / "nope.txt"), "--port", "loop://")
+    assert rc == 3
+    assert err == f"sur: {tmp_path / 'nope.txt'}: no such file\n"
+
+
+# ---------------------------------------------------------------------- ports and silent robots
+@pytest.mark.parametrize("cmd", [["upload", "MISSION"], ["download", "-o", "OUT"], ["clear"]])
+def test_missing_port_exits_4_no_such_port(capsys, tmp_path, cmd):
+    f = write(tmp_path, GOOD)
+    argv = [str(f) if a == "MISSION" else str(tmp_path / "out.txt") if a == "OUT" else a for a in cmd]
+    rc, out, err = run(capsys, *argv, "--port", "/dev/ttyDOESNOTEXIST")
+    assert rc == 4
+    assert err == "sur: cannot open /dev/ttyDOESNOTEXIST: no such port\n"
+    assert sorted(os.listdir(tmp_path)) == ["m.waypoints"]
+
+
+@pytest.mark.parametrize("cmd", [["upload", "MISSION"], ["download", "-o", "OUT"], ["clear"]])
+def test_robot_that_never_answers_times_out_on_heartbeat_within_bound(capsys, tmp_path, cmd):
+    # loop:// echoes what we send: the echo comes from our own system id and must not count.
+    f = write(tmp_path, GOOD)
+    argv = [str(f) if a == "MISSION" else str(tmp_path / "out.txt") if a == "OUT" else a for a in cmd]
+    t0 = time.monotonic()
+    rc, out, err = run(capsys, *argv, "--port", "loop://", "--timeout", "0.2")
+    elapsed = time.monotonic() - t0
+    assert rc == 5
+    assert "timeout: no HEARTBEAT from the robot within 0.4 s" in err  # 2 x --timeout
+    assert err.startswith("sur: loop://: ")
+    assert 0.35 <= elapsed < 1.5
+    assert sorted(os.listdir(tmp_path)) == ["m.waypoints"]
+
+
+def test_python_dash_m_sur_reports_missing_port_on_stderr_with_exit_4(tmp_path):
+    f = write(tmp_path, GOOD)
+    env = dict(os.environ, PYTHONPATH=str(REPO / "host"))
+    r = subprocess.run([sys.executable, "-m", "sur", "upload", str(f), "--port", "/dev/ttyDOESNOTEXIST"],
+                       capture_output=True, text=True, env=env, timeout=30)
+    assert r.returncode == 4
+    assert r.stderr == "sur: cannot open /dev/ttyDOESNOTEXIST: no such port\n"
+    assert r.stdout == ""
+
+
+def test_bad_option_value_is_a_usage_error_exit_2(capsys, tmp_path):
+    f = write(tmp_path, GOOD)
+    rc, _, err = run(capsys, "upload", str(f), "--port", "loop://", "--timeout", "-1")
+    assert rc == 2
+    assert "--timeout: must be a positive number of seconds, got -1" in err
+
+
+# ---------------------------------------------------------------------- robots that fail the protocol
+def test_upload_to_heartbeat_only_robot_resends_count_then_times_out(capsys, tmp_path, peer_factory):
+    robot = peer_factory()  # heartbeats, but ignores the mission protocol
+    f = write(tmp_path, GOOD)
+    t0 = time.monotonic()
+    rc, out, err = run(capsys, "upload", str(f), "--port", robot.path, "--timeout", "0.15", "--retries", "2")
+    elapsed = time.monotonic() - t0
+    assert rc == 5
+    assert "timeout: no MISSION_REQUEST_INT for item 0 from the robot after 3 tries of 0.15 s" in err
+    time.sleep(0.05)
+    counts = [m for m in robot.received if m.get_type() == "MISSION_COUNT"]
+    assert len(counts) == 3  # 1 + --retries
+    assert {(m.count, m.target_system, m.target_component, m.mission_type) for m in counts} == {(3, 1, 1, 0)}
+    assert robot.types()[-1] == "MISSION_ACK"  # the host cancels so the robot can stop waiting
+    assert robot.received[-1].type == MAV.MAV_MISSION_OPERATION_CANCELLED
+    assert 0.45 <= elapsed < 1.5  # 3 x 0.15 s after the first heartbeat
+
+
+def test_upload_rejected_at_count_names_the_result(capsys, tmp_path, peer_factory):
+    robot = peer_factory(script={"MISSION_COUNT": ack(MAV.MAV_MISSION_NO_SPACE)})
+    f = write(tmp_path, GOOD)
+    rc, out, err = run(capsys, "upload", str(f), "--port", robot.path, "--timeout", "0.3")
+    assert rc == 6
+    assert err.startswith("sur: robot rejected the mission: MAV_MISSION_NO_SPACE (")
+    assert " at item" not in err
+    assert robot.types().count("MISSION_COUNT") == 1
+
+
+def test_upload_rejected_item_names_result_and_seq(capsys, tmp_path, peer_factory):
+    # Requests items 0 and 1, then rejects item 1 with INVALID_PARAM5_X (x out of the pool).
+    def on_item(m):
+        if m.seq == 0:
+            return [MAV.MAVLink_mission_request_int_message(255, 190, 1, 0)]
+        return ack(MAV.MAV_MISSION_INVALID_PARAM5_X)(m)
+
+    robot = peer_factory(script={
+        "MISSION_COUNT": lambda m: [MAV.MAVLink_mission_request_int_message(255, 190, 0, 0)],
+        "MISSION_ITEM_INT": on_item})
+    f = write(tmp_path, GOOD)
+    rc, out, err = run(capsys, "upload", str(f), "--port", robot.path, "--timeout", "0.3")
+    assert rc == 6
+    assert "sur: robot rejected the mission: MAV_MISSION_INVALID_PARAM5_X at item 1" in err
+    items = [m for m in robot.received if m.get_type() == "MISSION_ITEM_INT"]
+    assert [(m.seq, m.x, m.y, round(m.z, 6), m.frame, m.command) for m in items] == [
+        (0, 5000, 2500, 0.3, 1, 16), (1, 25000, 15000, 0.3, 1, 16)]
+
+
+def test_download_stalled_after_count_writes_nothing_and_keeps_old_file(capsys, tmp_path, peer_factory):
+    robot = peer_factory(script={
+        "MISSION_REQUEST_LIST": lambda m: [MAV.MAVLink_mission_count_message(255, 190, 3, 0)]})
+    out_file = tmp_path / "out.waypoints"
+    out_file.write_text("old\n")
+    rc, out, err = run(capsys, "download", "--port", robot.path, "-o", str(out_file),
+                       "--timeout", "0.1", "--retries", "3")
+    assert rc == 5
+    assert "timeout: no MISSION_ITEM_INT for item 0 from the robot after 4 tries of 0.1 s" in err
+    assert out_file.read_text() == "old\n"
+    assert sorted(os.listdir(tmp_path)) == ["out.waypoints"]  # no temporary file left behind
+    time.sleep(0.05)
+    reqs = [m.seq for m in robot.received if m.get_type() == "MISSION_REQUEST_INT"]
+    assert reqs == [0, 0, 0, 0]
+
+
+def test_download_silent_robot_writes_no_file(capsys, tmp_path, peer_factory):
+    robot = peer_factory()
+    out_file = tmp_path / "out.waypoints"
+    rc, out, err = run(capsys, "download", "--port", robot.path, "-o", str(out_file), "--timeout", "0.1",
+                       "--retries", "1")
+    assert rc == 5
+    assert "no MISSION_COUNT from the robot after 2 tries" in err
+    assert not out_file.exists()
+    assert os.listdir(tmp_path) == []
+
+
+def test_download_into_missing_folder_fails_before_opening_the_port(capsys, tmp_path, peer_factory):
+    robot = peer_factory()
+    rc, out, err = run(capsys, "download", "--port", robot.path, "-o", str(tmp_path / "no" / "m.txt"))
+    assert rc == 3
+    assert f"cannot write: no such folder {tmp_path / 'no'}" in err
+    time.sleep(0.05)
+    assert robot.rx_bytes == 0
+
+
+def test_clear_refused_names_the_result(capsys, peer_factory):
+    robot = peer_factory(script={"MISSION_CLEAR_ALL": ack(MAV.MAV_MISSION_DENIED)})
+    rc, out, err = run(capsys, "clear", "--port", robot.path, "--timeout", "0.3")
+    assert rc == 6
+    assert err.startswith("sur: robot rejected the clear: MAV_MISSION_DENIED")
+
+
+# ---------------------------------------------------------------------- the link
+def test_link_ignores_its_own_echo_and_takes_the_robot_as_target():
+    with Link("loop://") as link:
+        link.send(MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_SUBMARINE, 0, 0, 0, 0, 3))
+        with pytest.raises(LinkTimeout):
+            link.wait_heartbeat(0.1)  # our own (echoed) heartbeat is not the robot's
+        robot = MAV.MAVLink(None, srcSystem=7, srcComponent=42)
+        link.ser.write(MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_GCS, 0, 0, 0, 0, 3).pack(robot))
+        link.ser.write(MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_SUBMARINE, 0, 0, 0, 0, 3).pack(robot))
+        hb = link.wait_heartbeat(0.5)  # the GCS-type heartbeat is skipped
+        assert (hb.type, link.target_system, link.target_component) == (MAV.MAV_TYPE_SUBMARINE, 7, 42)
+        # a message addressed to another ground station is not for us
+        link.ser.write(MAV.MAVLink_mission_ack_message(254, 190, 0, 0).pack(robot))
+        assert link.recv("MISSION_ACK", 0.1) is None
+        link.ser.write(MAV.MAVLink_mission_ack_message(255, 190, 0, 0).pack(robot))
+        assert link.recv("MISSION_ACK", 0.5).target_system == 255
+
+
+def test_link_from_serial_wraps_an_open_port_and_closes_it():
+    import serial
+    ser = serial.serial_for_url("loop://", timeout=0.02)
+    link = Link.from_serial(ser, name="loop")
+    assert link.name == "loop"
+    link.close()
+    assert not ser.is_open
+
+
+# ---------------------------------------------------------------------- wpl and item encoding
+def _items():
+    return [MissionItem(0.0, 0.0, 0.3),
+            MissionItem(2.5, 1.5, 0.3, param1=2.0, param2=0.15),
+            MissionItem(-1.2345, 2999.9999, 0.6, param4=math.nan),
+            MissionItem(0.0001, -0.0001, 0.05, autocontinue=0, current=1)]
+
+
+def test_wpl_round_trip_text_and_values(tmp_path):
+    items = _items()
+    p = tmp_path / "m.waypoints"
+    wpl.write(p, items)
+    text = p.read_text()
+    assert text.splitlines()[0] == "QGC WPL 110"
+    assert text.splitlines()[3] == "2\t0\t1\t16\t0.0\t0.0\t0.0\tnan\t-1.2345\t2999.9999\t0.6\t1"
+    back = wpl.read(p)
+    assert len(back) == 4 and all(a.same_as(b) for a, b in zip(items, back))
+    assert wpl.dumps(back) == text
+
+
+def _through_the_wire(item, seq=0):
+    msg = mission.encode_item(MAV, item, seq, 1, 1)
+    peer = MAV.MAVLink(None, srcSystem=255, srcComponent=190)
+    got = MAV.MAVLink(None).parse_buffer(msg.pack(peer))
+    assert len(got) == 1
+    return msg, mission.decode_item(MAV, got[0])
+
+
+def test_mission_item_int_encoding_is_exact_for_4_decimal_coordinates():
+    msg, back = _through_the_wire(MissionItem(1.2345, -2.0001, 0.3))
+    assert (msg.x, msg.y) == (12345, -20001)  # int32 units of 1e-4 m
+    assert (back.x, back.y, back.z) == (1.2345, -2.0001, 0.3)  # float32 z shown as its shortest decimal
+    # every 4-decimal value on a pool-sized grid, and depths with up to 6 significant digits
+    for k in range(-30000, 30001, 7):
+        x = float(f"{k / 1e4:.4f}")
+        z = float(f"{abs(k) / 1e5:.5f}")
+        _, back = _through_the_wire(MissionItem(x, -x, z, param1=2.5, param2=0.15))
+        assert (back.x, back.y, back.z, back.param1, back.param2) == (x, -x, z, 2.5, 0.15), k
+    for it in _items():
+        _, back = _through_the_wire(it)
+        assert back.same_as(it)
+
+
+def test_encoding_rounds_to_the_field_and_rejects_what_does_not_fit():
+    msg, back = _through_the_wire(MissionItem(1.23456, 0.00004, 0.1))
+    assert (msg.x, msg.y, back.x, back.y) == (12346, 0, 1.2346, 0.0)
+    with pytest.raises(InputFileError, match="item 5: x = 300000.0 does not fit MISSION_ITEM_INT"):
+        mission.encode_item(MAV, MissionItem(300000.0, 0.0, 0.0), 5, 1, 1)
+    with pytest.raises(InputFileError, match="item 0: y is nan"):
+        mission.encode_item(MAV, MissionItem(0.0, math.nan, 0.0), 0, 1, 1)
+
+
+# ---------------------------------------------------------------------- the dialect module
+def test_dialect_is_the_project_dialect_loaded_under_its_own_name():
+    assert MAV.__name__ == "sur_mavlink" and sys.modules["sur_mavlink"] is MAV
+    assert MAV.MAVLINK_MSG_ID_SUR_OBSTACLE == 43000
+    assert "pymavlink.mavutil" not in sys.modules
+    assert "MAVLINK_DIALECT" not in os.environ
+
+
+def test_dialect_override_that_does_not_exist_is_a_clear_error(monkeypatch, tmp_path):
+    monkeypatch.setenv("SUR_MAVLINK_MODULE", str(tmp_path / "none.py"))
+    with pytest.raises(SurError, match=f"SUR_MAVLINK_MODULE={tmp_path / 'none.py'}: no such file"):
+        dialect.load()
+
+
+def test_dialect_generate_writes_a_module_with_the_sur_messages(tmp_path):
+    out = tmp_path / "gen" / "sur_mavlink.py"
+    dialect.generate(dialect.xml_path(), out)
+    text = out.read_text()
+    assert "class MAVLink_sur_obstacle_message" in text and "MAVLINK_MSG_ID_MISSION_ITEM_INT = 73" in text
+    assert os.listdir(out.parent) == ["sur_mavlink.py"]  # the temporary folder is gone
