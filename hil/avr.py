@@ -210,6 +210,12 @@ class AvrSim:
         if err is not None and raise_error:
             raise err
 
+    def interrupt(self) -> None:
+        """Makes a run_cycles() going in another thread return early (within a
+        housekeeping interval). Safe from a signal handler."""
+        if self._s is not None:
+            self._lib.avrs_stop(self._s)
+
     @property
     def background_error(self) -> BaseException | None:
         """The exception a background run ended with, if it ended by itself."""

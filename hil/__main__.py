@@ -1,0 +1,138 @@
+"""`python -m hil COMMAND ...`: the simulator entry points a person runs.
+
+Commands are a table (name -> argparse factory, handler); add a row to add one.
+Handlers raise CommandError (or a library error) with a message; main() prints
+`hil: message` to stderr and returns 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import tempfile
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_ELF = REPO_ROOT / "build" / "avr" / "sur.elf"
+
+
+class CommandError(Exception):
+    """A failure the user can act on; the message names the cause."""
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+# ------------------------------------------------------------------ avr
+def _avr_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--elf", type=Path, default=DEFAULT_ELF,
+                   help="AVR image (default: build/avr/sur.elf)")
+    p.add_argument("--pace", type=float, default=1.0,
+                   help="simulated/wall time ratio; 1.0 = real time, 0 = as fast as possible")
+    p.add_argument("--eeprom", type=Path, metavar="FILE",
+                   help="EEPROM image: loaded at start if it exists, saved on exit")
+    p.add_argument("--link-file", type=Path, metavar="PATH",
+                   help="write the pty path (/dev/pts/N) into this file once it is ready")
+    p.add_argument("--seconds", type=float, metavar="S",
+                   help="stop after S simulated seconds (default: run until SIGINT/SIGTERM)")
+
+
+def _cmd_avr(args: argparse.Namespace) -> int:
+    from hil.avr import AvrSim
+
+    if args.pace < 0:
+        raise CommandError(f"--pace must be >= 0, not {args.pace}")
+    if args.seconds is not None and args.seconds <= 0:
+        raise CommandError(f"--seconds must be > 0, not {args.seconds}")
+    stop = {"signal": None}
+    with AvrSim(args.elf) as sim:
+        if args.eeprom is not None and args.eeprom.exists():
+            image = args.eeprom.read_bytes()
+            if len(image) != sim.eeprom_size:
+                raise CommandError(f"{args.eeprom}: {len(image)} bytes, "
+                                   f"the EEPROM holds {sim.eeprom_size}")
+            sim.eeprom_write(image)
+        pty = sim.open_pty(0)
+
+        def on_signal(signum, frame):
+            stop["signal"] = signum
+            sim.interrupt()
+
+        old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            if args.link_file is not None:
+                _write_atomic(args.link_file, (pty + "\n").encode())
+            print(f"robot on {pty}", flush=True)
+            end = None if args.seconds is None else sim.cycle + round(args.seconds * sim.frequency)
+            chunk = sim.frequency // 100  # 10 ms of simulated time per C call
+            while stop["signal"] is None:
+                n = chunk if end is None else min(chunk, end - sim.cycle)
+                if n <= 0:
+                    break
+                sim.run_cycles(n, pace=args.pace or None)
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+            if args.eeprom is not None:
+                _write_atomic(args.eeprom, sim.eeprom_read())
+            if args.link_file is not None:
+                try:
+                    if args.link_file.read_text().strip() == pty:
+                        args.link_file.unlink()
+                except FileNotFoundError:
+                    pass
+        print(f"stopped at {sim.time_s:.3f} s simulated ({sim.cycle} cycles)", file=sys.stderr)
+    return 0
+
+
+# ------------------------------------------------------------------ table
+COMMANDS = {
+    "avr": (_avr_args, _cmd_avr,
+            "run the AVR image in simavr with USART0 on a pty (for `sur upload --port`)"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m hil", description="SUR IV simulators")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (add_args, handler, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        add_args(p)
+        p.set_defaults(handler=handler)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from hil.avr import AvrError
+    from hil.avr_build import BuildError
+
+    try:
+        return args.handler(args)
+    except (CommandError, AvrError, BuildError, OSError) as exc:
+        print(f"hil: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
