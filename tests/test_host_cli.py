@@ -173,9 +173,9 @@ def test_robot_that_never_answers_times_out_on_heartbeat_within_bound(capsys, tm
     rc, out, err = run(capsys, *argv, "--port", "loop://", "--timeout", "0.2")
     elapsed = time.monotonic() - t0
     assert rc == 5
-    assert "timeout: no HEARTBEAT from the robot within 0.4 s" in err  # 2 x --timeout
+    assert "timeout: no HEARTBEAT from the robot within 1.2 s" in err  # (5 retries + 1) x --timeout
     assert err.startswith("sur: loop://: ")
-    assert 0.35 <= elapsed < 1.5
+    assert 1.15 <= elapsed < 2.5
     assert sorted(os.listdir(tmp_path)) == ["m.waypoints"]
 
 

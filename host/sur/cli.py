@@ -72,10 +72,12 @@ def _transfer_args(p: argparse.ArgumentParser) -> None:
                    help="serial port or pyserial URL (/dev/ttyUSB0, /dev/pts/N, socket://host:port)")
     p.add_argument("--baud", type=int, default=DEFAULT_BAUD, help="baud rate (default %(default)s)")
     p.add_argument("--timeout", type=_positive, default=mission.TIMEOUT_S, metavar="S",
-                   help="seconds to wait for each answer before resending (default %(default)s); "
-                        "the wait for the robot's HEARTBEAT is twice this")
+                   help="seconds to wait for each answer before resending (default %(default)s)")
     p.add_argument("--retries", type=_nonneg_int, default=mission.RETRIES, metavar="N",
                    help="resends after a timeout (default %(default)s)")
+    p.add_argument("--heartbeat-timeout", type=_positive, default=None, metavar="S",
+                   help="seconds to wait for the robot's first HEARTBEAT (it sends one a second; "
+                        f"default: (retries + 1) x timeout, at most {mission.HEARTBEAT_TIMEOUT_S:g})")
 
 
 def _positive(text: str) -> float:
@@ -99,7 +101,10 @@ def _nonneg_int(text: str) -> int:
 
 
 def _timing(args) -> dict:
-    return dict(timeout_s=args.timeout, retries=args.retries, heartbeat_timeout_s=2 * args.timeout)
+    hb = args.heartbeat_timeout
+    if hb is None:
+        hb = min(mission.HEARTBEAT_TIMEOUT_S, (args.retries + 1) * args.timeout)
+    return dict(timeout_s=args.timeout, retries=args.retries, heartbeat_timeout_s=hb)
 
 
 # ---------------------------------------------------------------------- commands
