@@ -55,7 +55,8 @@ FW_HDR   := $(wildcard $(FW)/core/*.h $(FW)/port/avr/*.h $(FW)/*.h)
 AVR_CFLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -std=gnu99 -Os -g \
               -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes \
               -ffunction-sections -fdata-sections -fshort-enums \
-              -I$(FW) -I$(FW)/core -I$(FW)/port/avr -I$(GEN)/c -I$(GEN)/c/sur
+              -I$(FW) -I$(FW)/core -I$(FW)/port/avr -isystem $(GEN)/c -isystem $(GEN)/c/sur \
+              -idirafter /usr/include/simavr
 AVR_LDFLAGS := -mmcu=atmega2560 -Wl,--gc-sections -Wl,-Map=$(AVR_DIR)/sur.map \
                -Wl,--section-start=.mmcu=0x910000
 

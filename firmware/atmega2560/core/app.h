@@ -1,0 +1,42 @@
+/*
+ * app.h - the autopilot: every core module wired together. The port owns one app_t, calls
+ * app_init once after reset, app_poll on every wake-up (bytes may have arrived) and
+ * app_tick at APP_TICK_HZ from its timer.
+ */
+#ifndef SUR_APP_H
+#define SUR_APP_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "link.h"
+#include "mission.h"
+#include "params.h"
+
+#define APP_TICK_HZ 50u
+
+/* EEPROM map: parameters (two slots), then the mission (two slots). */
+#define APP_EE_PARAMS 0u
+#define APP_EE_MISSION (APP_EE_PARAMS + 2u * PARAMS_SLOT_BYTES)
+#define APP_EE_END (APP_EE_MISSION + 2u * MSTORE_SLOT_BYTES)
+
+typedef struct {
+    link_t host;            /* USART0 */
+    link_t camera;          /* USART1 */
+    mavlink_message_t msg;  /* the frame being handled (one at a time, any link) */
+    params_t params;
+    mission_t mission;
+    uint32_t ticks;         /* app_tick calls since init */
+    uint16_t param_stream;  /* next index of a PARAM_REQUEST_LIST stream; PARAM_COUNT: none */
+    uint8_t param_peer_sys, param_peer_comp;
+    uint8_t mode;           /* SUR_MODE */
+    bool armed;
+    bool reset_pending;     /* reboot once the COMMAND_ACK is out */
+    uint16_t imu_bytes;     /* bytes seen on the IMU UART (its parser comes later) */
+    uint16_t obstacles;     /* SUR_OBSTACLE reports received */
+} app_t;
+
+void app_init(app_t *a);
+void app_poll(app_t *a);
+void app_tick(app_t *a);
+
+#endif /* SUR_APP_H */

@@ -1,0 +1,39 @@
+/* link.c - see link.h. */
+#include "link.h"
+#include "hal.h"
+
+void link_init(link_t *l, uint8_t chan, uint8_t uart)
+{
+    memset(l, 0, sizeof *l);
+    l->chan = chan;
+    l->uart = uart;
+    m_mavlink_status[chan] = (mavlink_status_t){0};
+}
+
+bool link_recv(link_t *l, mavlink_message_t *msg)
+{
+    uint8_t c;
+    while (hal_uart_read(l->uart, &c, 1) == 1) {
+        mavlink_status_t st;
+        uint8_t r = mavlink_frame_char_buffer(&l->rx, &l->rx_st, c, msg, &st);
+        if (r == MAVLINK_FRAMING_OK) {
+            return true;
+        }
+        if (r == MAVLINK_FRAMING_BAD_CRC && mavlink_get_msg_entry(l->rx.msgid) != NULL) {
+            l->bad_frames++;
+        }
+    }
+    return false;
+}
+
+bool link_can_send(const link_t *l, uint8_t payload_len)
+{
+    return hal_uart_tx_free(l->uart) >= (size_t)MAVLINK_NUM_NON_PAYLOAD_BYTES + payload_len;
+}
+
+bool link_send(const link_t *l, const mavlink_message_t *msg)
+{
+    uint8_t buf[MAVLINK_NUM_NON_PAYLOAD_BYTES + MAVLINK_MAX_PAYLOAD_LEN];
+    uint16_t n = mavlink_msg_to_send_buffer(buf, msg);
+    return hal_uart_write(l->uart, buf, n) == n;
+}

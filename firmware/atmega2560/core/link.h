@@ -1,0 +1,32 @@
+/*
+ * link.h - one MAVLink 2 channel over one UART: frame parsing in, whole frames out.
+ */
+#ifndef SUR_LINK_H
+#define SUR_LINK_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "mav.h"
+
+typedef struct {
+    mavlink_message_t rx;   /* frame being assembled */
+    mavlink_status_t rx_st; /* parser state of this channel */
+    uint16_t bad_frames;    /* frames of known messages that failed their CRC */
+    uint8_t chan;           /* MAV_CHAN_* */
+    uint8_t uart;           /* HAL_UART_* */
+} link_t;
+
+void link_init(link_t *l, uint8_t chan, uint8_t uart);
+
+/* Parses received bytes until one whole frame is in *msg (returns true) or no byte is left
+ * (returns false). Call again until it returns false. *msg is scratch unless true. */
+bool link_recv(link_t *l, mavlink_message_t *msg);
+
+/* Queues the frame of an already packed *msg if the UART has room for all of it; returns
+ * false (and queues nothing) when it has not. */
+bool link_send(const link_t *l, const mavlink_message_t *msg);
+
+/* Room check before packing: true when a frame with this payload length fits now. */
+bool link_can_send(const link_t *l, uint8_t payload_len);
+
+#endif /* SUR_LINK_H */

@@ -1,0 +1,61 @@
+/*
+ * mission.h - the MAVLink mission protocol, vehicle side (https://mavlink.io/en/services/mission.html).
+ *
+ * Upload: MISSION_COUNT -> MISSION_REQUEST_INT per item (resent after MISSION_TIMEOUT_MS, at
+ * most MISSION_RETRIES times) -> MISSION_ACK once the mission is committed in EEPROM. Items
+ * arrive as MISSION_ITEM_INT or the deprecated MISSION_ITEM. The next item is requested only
+ * when the EEPROM queue has room for it, so the upload runs at the EEPROM's pace. A bad item
+ * ends the upload with its MAV_MISSION_RESULT and nothing is committed.
+ * Download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT (or MISSION_REQUEST)
+ * -> MISSION_ITEM_INT (or MISSION_ITEM), served at any time from the committed mission.
+ * Clear: MISSION_CLEAR_ALL -> commit of an empty mission -> MISSION_ACK.
+ * Only MAV_MISSION_TYPE_MISSION is stored; fence and rally lists are empty and not writable.
+ */
+#ifndef SUR_MISSION_H
+#define SUR_MISSION_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "link.h"
+#include "mstore.h"
+#include "params.h"
+
+#define MISSION_TIMEOUT_MS 1500u
+#define MISSION_RETRIES 5u
+
+typedef enum {
+    MIS_IDLE = 0,
+    MIS_BEGIN,    /* transfer accepted, waiting for EEPROM room to invalidate the slot */
+    MIS_REQUEST,  /* waiting for EEPROM room to request item `next` */
+    MIS_WAIT,     /* item `next` requested */
+    MIS_COMMIT,   /* all items in; waiting for room to queue the header */
+    MIS_LANDING,  /* header queued; waiting for the EEPROM to program it */
+} mission_state_t;
+
+typedef struct {
+    mstore_t store;
+    mission_state_t state;
+    uint16_t count;     /* items announced by the peer (0: a clear) */
+    uint16_t next;      /* next item to request */
+    uint8_t peer_sys, peer_comp;
+    uint8_t tries;      /* requests sent for item `next` */
+    uint32_t t_ms;      /* when the last request went out */
+    uint16_t current;   /* current mission item (MISSION_CURRENT / MISSION_SET_CURRENT) */
+    /* The last finished upload, to repeat its ACK when the peer missed it. */
+    uint16_t done_count;
+    uint8_t done_sys;
+    bool done_valid;
+} mission_t;
+
+void mission_init(mission_t *m, uint16_t ee_base);
+
+/* Handles one message from the host link; ignores what is not for the mission protocol. */
+void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavlink_message_t *msg, uint32_t now_ms);
+
+/* Advances transfers: requests, resends, timeouts, commit. Call on every wake. */
+void mission_poll(mission_t *m, const link_t *l, uint32_t now_ms);
+
+/* True while an upload or clear is in progress. */
+static inline bool mission_busy(const mission_t *m) { return m->state != MIS_IDLE; }
+
+#endif /* SUR_MISSION_H */

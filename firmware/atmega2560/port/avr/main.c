@@ -1,0 +1,171 @@
+/*
+ * main.c - AVR port: reset handling, the 50 Hz tick, sleep, watchdog, CPU-load and stack
+ * measurement, and the loop that runs the core (app.h).
+ *
+ * Timer1 runs in CTC mode at F_CPU/8 = 2 MHz with TOP = 39999: one compare match every
+ * 20 ms, exactly 320000 CPU cycles. GPIOR0 gets 1 before and 2 after each core step, a
+ * one-cycle marker a simulator can time the step by.
+ */
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <avr/wdt.h>
+#include <util/atomic.h>
+
+#include "app.h"
+#include "hal.h"
+#include "port.h"
+
+/* simavr reads the MCU and clock from this section; it is not part of the flashed image. */
+#include <avr/avr_mcu_section.h>
+AVR_MCU(F_CPU, "atmega2560");
+
+#define TIMER_TOP 39999u          /* 40000 counts of 0.5 us = 20 ms */
+#define COUNTS_PER_SECOND 2000000UL
+#define STACK_PAINT 0xC5u
+
+static app_t app;
+
+static volatile uint32_t ticks;       /* Timer1 compare matches since boot */
+static volatile uint8_t tick_pending; /* compare matches the loop has not yet run app_tick for */
+static bool reset_requested;
+
+static uint16_t load_permille;
+static uint32_t load_step_max;
+
+uint8_t mcusr_at_boot __attribute__((section(".noinit")));
+
+/* Before .data/.bss are set up: keep the reset cause, stop a watchdog that caused the
+ * reset (it stays enabled at 15 ms otherwise), and paint the free RAM for the stack
+ * high-water mark. Nothing is on the stack yet. */
+void boot_early(void) __attribute__((naked, used, section(".init3")));
+void boot_early(void)
+{
+    extern uint8_t _end;
+    extern uint8_t __stack;
+    mcusr_at_boot = MCUSR;
+    MCUSR = 0;
+    wdt_disable();
+    for (uint8_t *p = &_end; p <= &__stack; p++) {
+        *p = STACK_PAINT;
+    }
+}
+
+ISR(TIMER1_COMPA_vect)
+{
+    ticks++;
+    if (tick_pending < 255u) {
+        tick_pending++;
+    }
+}
+
+/* Timer1 counts since boot (0.5 us each), consistent across the compare match. */
+static uint32_t now_counts(void)
+{
+    uint32_t t;
+    uint16_t c;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        t = ticks;
+        c = TCNT1;
+        if (TIFR1 & _BV(OCF1A)) { /* a match happened since we read ticks */
+            c = TCNT1;
+            if (c < TIMER_TOP / 2u) {
+                t++;
+            }
+        }
+    }
+    return t * (TIMER_TOP + 1u) + c;
+}
+
+uint32_t hal_millis(void)
+{
+    return now_counts() / 2000u;
+}
+
+uint8_t hal_reset_cause(void)
+{
+    return mcusr_at_boot;
+}
+
+void hal_request_reset(void)
+{
+    reset_requested = true;
+}
+
+uint16_t hal_stack_free(void)
+{
+    extern uint8_t _end;
+    extern uint8_t __stack;
+    uint16_t n = 0;
+    for (const volatile uint8_t *p = &_end; p <= &__stack && *p == STACK_PAINT; p++) {
+        n++;
+    }
+    return n;
+}
+
+void hal_cpu_load(uint16_t *busy_permille, uint32_t *step_cycles_max)
+{
+    *busy_permille = load_permille;
+    *step_cycles_max = load_step_max;
+}
+
+static void timer_init(void)
+{
+    TCCR1A = 0;
+    TCCR1B = _BV(WGM12) | _BV(CS11); /* CTC on OCR1A, clk/8 */
+    OCR1A = TIMER_TOP;
+    TIMSK1 = _BV(OCIE1A);
+}
+
+int main(void)
+{
+    timer_init();
+    port_uart_init();
+    app_init(&app);
+    wdt_enable(WDTO_500MS);
+    set_sleep_mode(SLEEP_MODE_IDLE);
+    sei();
+
+    uint32_t busy = 0, step_max = 0;
+    uint8_t ticks_in_second = 0;
+    uint32_t t_wake = now_counts();
+    for (;;) {
+        wdt_reset();
+        app_poll(&app);
+        while (tick_pending) {
+            ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { tick_pending--; }
+            uint32_t t0 = now_counts();
+            GPIOR0 = 1;
+            app_tick(&app);
+            GPIOR0 = 2;
+            uint32_t d = now_counts() - t0;
+            if (d > step_max) {
+                step_max = d;
+            }
+            if (++ticks_in_second == APP_TICK_HZ) {
+                ticks_in_second = 0;
+                load_permille = (uint16_t)(busy / (COUNTS_PER_SECOND / 1000u));
+                load_step_max = step_max * 8u; /* counts of 8 CPU cycles */
+                busy = 0;
+                step_max = 0;
+            }
+            app_poll(&app);
+        }
+        if (reset_requested && port_uart_tx_idle(HAL_UART_HOST)) {
+            wdt_enable(WDTO_15MS);
+            for (;;) {
+            }
+        }
+        busy += now_counts() - t_wake;
+        cli();
+        if (!tick_pending && !port_uart_rx_pending()) {
+            sleep_enable();
+            sei();
+            sleep_cpu();
+            sleep_disable();
+        }
+        sei();
+        t_wake = now_counts();
+    }
+}

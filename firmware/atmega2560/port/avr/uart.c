@@ -1,0 +1,141 @@
+/* uart.c - AVR port: USART0..2 at 115200 8N1, interrupt-driven RX and TX rings (hal.h). */
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <util/atomic.h>
+
+#include "hal.h"
+#include "port.h"
+#include "ring.h"
+
+/* U2X mode: UBRR = F_CPU / (8 * baud) - 1 = 16 -> 117647 baud, +2.1 %, as on every Arduino Mega. */
+#define UBRR_115200 16u
+
+static uint8_t host_rx[128], host_tx[256], cam_rx[128], cam_tx[32], imu_rx[64], imu_tx[16];
+
+typedef struct {
+    ring_t rx, tx;
+    volatile uint16_t lost;
+} port_uart_t;
+
+static port_uart_t uarts[HAL_UART_COUNT] = {
+    {{host_rx, sizeof host_rx - 1u, 0, 0}, {host_tx, (uint8_t)(sizeof host_tx - 1u), 0, 0}, 0},
+    {{cam_rx, sizeof cam_rx - 1u, 0, 0}, {cam_tx, sizeof cam_tx - 1u, 0, 0}, 0},
+    {{imu_rx, sizeof imu_rx - 1u, 0, 0}, {imu_tx, sizeof imu_tx - 1u, 0, 0}, 0},
+};
+
+#define SETUP(n)                                                                         \
+    do {                                                                                 \
+        UBRR##n##H = (uint8_t)(UBRR_115200 >> 8);                                        \
+        UBRR##n##L = (uint8_t)UBRR_115200;                                               \
+        UCSR##n##A = (uint8_t)_BV(U2X##n);                                               \
+        UCSR##n##C = (uint8_t)(_BV(UCSZ##n##1) | _BV(UCSZ##n##0));                       \
+        UCSR##n##B = (uint8_t)(_BV(RXEN##n) | _BV(TXEN##n) | _BV(RXCIE##n));             \
+    } while (0)
+
+void port_uart_init(void)
+{
+    SETUP(0);
+    SETUP(1);
+    SETUP(2);
+}
+
+#define RX_ISR(n)                                                                        \
+    ISR(USART##n##_RX_vect)                                                              \
+    {                                                                                    \
+        uint8_t st = UCSR##n##A;                                                         \
+        uint8_t c = UDR##n;                                                              \
+        port_uart_t *u = &uarts[n];                                                      \
+        if (st & (_BV(FE##n) | _BV(DOR##n))) {                                           \
+            u->lost++;                                                                   \
+        }                                                                                \
+        if (ring_free(&u->rx)) {                                                         \
+            ring_put(&u->rx, c);                                                         \
+        } else {                                                                         \
+            u->lost++;                                                                   \
+        }                                                                                \
+    }
+
+#define TX_ISR(n)                                                                        \
+    ISR(USART##n##_UDRE_vect)                                                            \
+    {                                                                                    \
+        port_uart_t *u = &uarts[n];                                                      \
+        if (ring_used(&u->tx)) {                                                         \
+            UDR##n = ring_get(&u->tx);                                                   \
+        } else {                                                                         \
+            UCSR##n##B &= (uint8_t)~_BV(UDRIE##n);                                       \
+        }                                                                                \
+    }
+
+RX_ISR(0)
+RX_ISR(1)
+RX_ISR(2)
+TX_ISR(0)
+TX_ISR(1)
+TX_ISR(2)
+
+static void tx_kick(uint8_t uart)
+{
+    switch (uart) {
+    case 0: UCSR0B |= _BV(UDRIE0); break;
+    case 1: UCSR1B |= _BV(UDRIE1); break;
+    default: UCSR2B |= _BV(UDRIE2); break;
+    }
+}
+
+size_t hal_uart_read(uint8_t uart, uint8_t *buf, size_t max)
+{
+    if (uart >= HAL_UART_COUNT) {
+        return 0;
+    }
+    ring_t *r = &uarts[uart].rx;
+    size_t n = 0;
+    while (n < max && ring_used(r)) {
+        buf[n++] = ring_get(r);
+    }
+    return n;
+}
+
+size_t hal_uart_write(uint8_t uart, const uint8_t *buf, size_t n)
+{
+    if (uart >= HAL_UART_COUNT) {
+        return 0;
+    }
+    ring_t *r = &uarts[uart].tx;
+    if (n > ring_free(r)) {
+        return 0;
+    }
+    for (size_t i = 0; i < n; i++) {
+        ring_put(r, buf[i]);
+    }
+    tx_kick(uart);
+    return n;
+}
+
+size_t hal_uart_tx_free(uint8_t uart)
+{
+    return uart < HAL_UART_COUNT ? ring_free(&uarts[uart].tx) : 0;
+}
+
+bool port_uart_tx_idle(uint8_t uart)
+{
+    return uart >= HAL_UART_COUNT || ring_used(&uarts[uart].tx) == 0;
+}
+
+uint16_t hal_uart_rx_lost(uint8_t uart)
+{
+    uint16_t v = 0;
+    if (uart < HAL_UART_COUNT) {
+        ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { v = uarts[uart].lost; }
+    }
+    return v;
+}
+
+bool port_uart_rx_pending(void)
+{
+    for (uint8_t u = 0; u < HAL_UART_COUNT; u++) {
+        if (ring_used(&uarts[u].rx)) {
+            return true;
+        }
+    }
+    return false;
+}
