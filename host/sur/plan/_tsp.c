@@ -335,15 +335,24 @@ double tsp_local_search(int n, const double *d, const int *cand, int k, int use_
     s.qlen = 0;
     for (int p = 0; p < n; ++p)
         s.pos[tour[p]] = p;
-    for (int p = 0; p < n; ++p)
-        push(&s, tour[p]);
-    while (s.qlen > 0) {
-        int a = pop(&s);
-        int moved = (use_2opt && try_2opt(&s, cand, k, a)) ||
-                    (use_oropt && try_oropt(&s, cand, k, a));
-        if (moved)
-            push(&s, a);
-    }
+    /* Work through the queue until it empties, then look at every node once more: a move
+     * elsewhere can open an improving move at a node that is no longer queued. Stops after
+     * a full pass without a move, so the result is a local optimum of the neighbourhood. */
+    long moves;
+    do {
+        moves = 0;
+        for (int p = 0; p < n; ++p)
+            push(&s, s.tour[p]);
+        while (s.qlen > 0) {
+            int a = pop(&s);
+            int moved = (use_2opt && try_2opt(&s, cand, k, a)) ||
+                        (use_oropt && try_oropt(&s, cand, k, a));
+            if (moved) {
+                push(&s, a);
+                ++moves;
+            }
+        }
+    } while (moves > 0);
     free(s.pos);
     free(s.queue);
     free(s.queued);

@@ -1,10 +1,17 @@
 """2-opt and Or-opt on neighbour lists (the project's improvement beyond the paper).
 
 The moves run in C (``_tsp.c``): first improvement, a queue of nodes whose surroundings
-changed (so a call on an almost optimal tour costs little), candidate moves only towards
-each node's ``k`` nearest neighbours and only when the new edge is shorter than the one
-it replaces (the usual gain criterion). Or-opt moves segments of 1..3 nodes elsewhere in
-either orientation. The result is a local optimum of both neighbourhoods.
+changed (so a call on an almost optimal tour costs little), and a final pass over every
+node, repeated until a pass finds nothing. The neighbourhoods, with neighbour lists of
+the ``k`` nearest nodes:
+
+- 2-opt: remove two edges, reconnect the other way. A move is looked for from each of
+  its four end nodes with the gain criterion (the new edge at that node is shorter than
+  the removed one), so with ``k = N - 1`` the result is a true 2-opt local optimum.
+- Or-opt: move a segment of 1..3 nodes between two adjacent nodes elsewhere, either way
+  round, when the new edge at one end of the segment (to a listed neighbour) is shorter
+  than what removing the segment saves. (Insertions into a long edge that passes close
+  to a segment far from both its ends are outside this neighbourhood.)
 """
 
 from __future__ import annotations
