@@ -23,7 +23,7 @@ import pytest
 
 from sur import dialect, mission, wpl
 from sur.cli import main
-from sur.errors import InputFileError, LinkTimeout, SurError
+from sur.errors import InputFileError, LinkTimeout, MissionRejected, SurError
 from sur.link import Link
 from sur.wpl import MissionItem
 
@@ -385,3 +385,22 @@ def test_dialect_generate_writes_a_module_with_the_sur_messages(tmp_path):
     text = out.read_text()
     assert "class MAVLink_sur_obstacle_message" in text and "MAVLINK_MSG_ID_MISSION_ITEM_INT = 73" in text
     assert os.listdir(out.parent) == ["sur_mavlink.py"]  # the temporary folder is gone
+
+
+def test_library_upload_reports_progress_and_rejection_fields(peer_factory):
+    # The robot takes items 0 and 1 of 3, then rejects item 2 as outside the work volume (z).
+    def on_item(m):
+        if m.seq < 2:
+            return [MAV.MAVLink_mission_request_int_message(255, 190, m.seq + 1, 0)]
+        return ack(MAV.MAV_MISSION_INVALID_PARAM7)(m)
+
+    robot = peer_factory(script={
+        "MISSION_COUNT": lambda m: [MAV.MAVLink_mission_request_int_message(255, 190, 0, 0)],
+        "MISSION_ITEM_INT": on_item})
+    seen = []
+    with Link(robot.path) as link:
+        with pytest.raises(MissionRejected) as e:
+            mission.upload(link, wpl.loads(GOOD), progress=lambda d, t: seen.append((d, t)), timeout_s=0.3)
+        assert (link.target_system, link.target_component) == (1, 1)
+    assert (e.value.result_name, e.value.seq, e.value.exit_code) == ("MAV_MISSION_INVALID_PARAM7", 2, 6)
+    assert seen == [(0, 3), (1, 3), (2, 3)]  # never (3, 3): the mission was not accepted
