@@ -14,8 +14,11 @@ is safe to call from another thread while a background run is going.
 from __future__ import annotations
 
 import shutil
+import struct
 import subprocess
 import threading
+import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,11 +70,21 @@ class AvrSim:
         err = self._ffi.new("char[]", 1024)
         if not self.elf_path.is_file():
             raise AvrError(f"AVR image {self.elf_path} does not exist")
+        mmcu_addr = _section_addresses(self.elf_path).get(".mmcu")
+        if mmcu_addr is not None and mmcu_addr < _DATA_BASE:
+            # simavr then loads .data right after .text, ignoring the gap the
+            # .mmcu bytes leave in flash: every initialised global reads 0xFF.
+            raise AvrError(f"{self.elf_path}: the simavr .mmcu section sits in flash at "
+                           f"0x{mmcu_addr:x}, which breaks simavr's .data load; link with "
+                           "-Wl,--section-start=.mmcu=0x910000")
         s = self._lib.avrs_new(str(self.elf_path).encode(), mmcu.encode(), frequency,
                                log_level, err, len(err))
         if s == self._ffi.NULL:
             raise AvrError(self._ffi.string(err).decode(errors="replace"))
         self._s = s
+        if not self._lib.avrs_has_mmcu_section(s):
+            warnings.warn(f"{self.elf_path} has no simavr .mmcu section: running as "
+                          f"{mmcu} at {self.frequency} Hz", RuntimeWarning, stacklevel=2)
         self._thread: threading.Thread | None = None
         self._thread_stop = threading.Event()
         self._thread_error: BaseException | None = None
@@ -175,6 +188,20 @@ class AvrSim:
             raise AvrHalted(f"AVR core {self.state} at pc 0x{self.pc:05x}, cycle {self.cycle}"
                             + (f": {log}" if log else ""))
         return ran
+
+    def run_until(self, condition, timeout_s: float, step_s: float = 0.001,
+                  pace: float | None = None) -> float:
+        """Runs in steps of step_s simulated seconds until condition() is true;
+        returns the simulated seconds it took. Raises TimeoutError after
+        timeout_s simulated seconds."""
+        start = self.cycle
+        step = max(1, round(step_s * self.frequency))
+        limit = start + round(timeout_s * self.frequency)
+        while not condition():
+            if self.cycle >= limit:
+                raise TimeoutError(f"condition not met within {timeout_s} s of simulated time")
+            self.run_cycles(min(step, limit - self.cycle), pace)
+        return (self.cycle - start) / self.frequency
 
     def start(self, pace: float | None = 1.0, chunk_s: float = 0.01) -> None:
         """Runs in a background thread, chunk_s of simulated time per C call,
@@ -314,6 +341,39 @@ class AvrSim:
         self._lib.avrs_read_ram(self._core(), addr, buf, n)
         return bytes(self._ffi.buffer(buf, n))
 
+    def write_ram(self, addr: int, data: bytes) -> None:
+        """Writes the data space directly (a harness aid: no I/O callbacks fire)."""
+        data = bytes(data)
+        if addr < 0 or addr + len(data) > self.ramend + 1:
+            raise AvrError(f"data write 0x{addr:04x}+{len(data)} outside 0..0x{self.ramend:04x}")
+        if data:
+            self._lib.avrs_write_ram(self._core(), addr, data, len(data))
+
+    def _stack_region(self) -> tuple[int, int]:
+        """[first, last] data addresses between the end of .bss (_end) and __stack."""
+        syms = self.symbols()
+        if "_end" not in syms or "__stack" not in syms:
+            raise AvrError(f"{self.elf_path} has no _end/__stack symbols")
+        return syms["_end"].address, syms["__stack"].address
+
+    def paint_stack(self, value: int = 0xA5) -> None:
+        """Fills the free RAM from _end up to the stack pointer (inclusive: a push
+        writes at SP, then decrements it) with value, for stack_high_water().
+        Call it before the image runs (after load or reset): the paint is a
+        harness-side write, not something the firmware does."""
+        lo, hi = self._stack_region()
+        sp = min(hi, int.from_bytes(self.read_ram(0x5D, 2), "little"))
+        if sp >= lo:
+            self.write_ram(lo, bytes([value]) * (sp - lo + 1))
+
+    def stack_high_water(self, value: int = 0xA5) -> int:
+        """Deepest stack use in bytes since paint_stack(): __stack minus the lowest
+        address whose paint was overwritten, plus one."""
+        lo, hi = self._stack_region()
+        ram = self.read_ram(lo, hi - lo + 1)
+        still_painted = len(ram) - len(ram.lstrip(bytes([value])))
+        return hi - (lo + still_painted) + 1
+
     def markers(self) -> list[tuple[int, int]]:
         """(cycle, value) of each GPIOR0 write since the last call, oldest first."""
         s = self._core()
@@ -351,6 +411,27 @@ class AvrSim:
         if sym.space != "data":
             raise AvrError(f"{name} is not in RAM ({sym.space})")
         return self.read_ram(sym.address, sym.size if n is None else n)
+
+
+def _section_addresses(elf_path) -> dict[str, int]:
+    """Section name -> address of a 32-bit little-endian ELF ({} if unreadable:
+    the shim then reports what is wrong with the file)."""
+    try:
+        raw = Path(elf_path).read_bytes()
+        if raw[:6] != b"\x7fELF\x01\x01":
+            return {}
+        shoff, = struct.unpack_from("<I", raw, 0x20)
+        shentsize, shnum, shstrndx = struct.unpack_from("<HHH", raw, 0x2E)
+        headers = [struct.unpack_from("<IIIIII", raw, shoff + k * shentsize)
+                   for k in range(shnum)]
+        strtab_off = headers[shstrndx][4]
+        out = {}
+        for name_off, _type, _flags, addr, _off, _size in headers:
+            end = raw.index(b"\0", strtab_off + name_off)
+            out[raw[strtab_off + name_off:end].decode(errors="replace")] = addr
+        return out
+    except (OSError, struct.error, IndexError, ValueError):
+        return {}
 
 
 def read_symbols(elf_path) -> dict[str, Symbol]:

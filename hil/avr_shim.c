@@ -42,7 +42,7 @@ DEFINE_FIFO(uint16_t, uart_fifo);
 #define GPIOR0_DATA_ADDR 0x3E
 #define EM_AVR_MACHINE 83
 #define PTY_RX_HIGH 4096      /* stop reading the pty while this much is queued */
-#define PTY_TX_HIGH 65536     /* drop pty output beyond this (nobody reading) */
+#define PTY_TX_HIGH 4096      /* drop pty output beyond this (nobody reading) */
 #define PACE_AHEAD_S 0.001    /* let simulated time run this far ahead, then sleep */
 #define PACE_BEHIND_S 0.100   /* further behind than this: re-anchor, no burst */
 #define PACE_SLEEP_MAX_S 0.020
@@ -394,6 +394,14 @@ avrs_t *avrs_new(const char *elf_path, const char *mmcu_default, uint32_t freq_d
         free(s);
         return NULL;
     }
+    if (s->fw.flashsize == 0) {
+        snprintf(err, (size_t)errlen, "%s holds no program for the AVR (no loadable flash)",
+                 elf_path);
+        free(s->fw.flash);
+        free(s->fw.eeprom);
+        free(s);
+        return NULL;
+    }
     const char *mmcu = s->fw.mmcu[0] ? s->fw.mmcu : (mmcu_default ? mmcu_default : "atmega2560");
     s->avr = avr_make_mcu_by_name(mmcu);
     if (!s->avr) {
@@ -691,6 +699,18 @@ int avrs_read_ram(avrs_t *s, uint32_t addr, uint8_t *buf, int n)
     ext_end(s);
     return n;
 }
+
+int avrs_write_ram(avrs_t *s, uint32_t addr, const uint8_t *buf, int n)
+{
+    if (n < 0 || (uint64_t)addr + (uint64_t)n > (uint64_t)s->avr->ramend + 1)
+        return -1;
+    ext_begin(s);
+    memcpy(s->avr->data + addr, buf, (size_t)n);
+    ext_end(s);
+    return n;
+}
+
+int avrs_has_mmcu_section(avrs_t *s) { return s->fw.mmcu[0] != 0; }
 
 int avrs_markers(avrs_t *s, uint64_t *cycles, uint8_t *values, int max)
 {

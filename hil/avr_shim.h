@@ -51,14 +51,16 @@ int avrs_state(avrs_t *s);
 /* Number of resets so far (avrs_reset and watchdog). */
 uint32_t avrs_reset_count(avrs_t *s);
 
-/* Runs n cycles (a sleeping core stops exactly at the deadline; a running one
- * may finish its last instruction, a few cycles over). pace > 0 paces
- * simulated time to pace x the wall clock; pace <= 0 runs as fast as possible.
+/* Runs n cycles: returns at the first instruction boundary at or after the
+ * deadline (a running core finishes its instruction, <= 4 cycles over; a
+ * sleeping one wakes for the deadline timer and simavr counts one more cycle).
+ * pace > 0 paces simulated time to pace x the wall clock; pace <= 0 runs as
+ * fast as possible.
  * Returns AVRS_RUN_*. */
 int avrs_run(avrs_t *s, uint64_t n, double pace);
 /* Makes a running avrs_run() return AVRS_RUN_STOPPED at its next
- * housekeeping point; also makes the next avrs_run() return at once if no run
- * is going (cleared by avrs_run on return). */
+ * housekeeping point (within AVRS_POLL_CYCLES). A stop requested while no run
+ * is going is forgotten: avrs_run clears the request when it starts. */
 void avrs_stop(avrs_t *s);
 
 /* avr_reset(): core and peripherals reset, EEPROM and cycle counter kept,
@@ -87,6 +89,11 @@ int avrs_eeprom_write(avrs_t *s, const uint8_t *buf, int offset, int n);
 /* Data space (registers, I/O, SRAM) read, addr + n <= ramend + 1. */
 int avrs_read_ram(avrs_t *s, uint32_t addr, uint8_t *buf, int n);
 int avrs_ramend(avrs_t *s);
+/* Data space write, for harness-side measurement aids such as painting the
+ * stack region before boot. Not a register write: no I/O callbacks fire. */
+int avrs_write_ram(avrs_t *s, uint32_t addr, const uint8_t *buf, int n);
+/* 1 if the image had a simavr .mmcu section (MCU name and clock). */
+int avrs_has_mmcu_section(avrs_t *s);
 
 /* GPIOR0 (data address 0x3E) write log: copies up to max (cycle, value)
  * records, oldest first, removes them and returns the count. The log holds

@@ -172,6 +172,54 @@ def test_pty_echo_with_pyserial_while_running_paced_in_background(sim):
     assert sim.take(0) == b""           # a bridged UART's output goes to the pty
 
 
+def test_pymavlink_heartbeat_round_trip_through_the_pty(sim):
+    serial = pytest.importorskip("serial")
+    common = pytest.importorskip("pymavlink.dialects.v20.common")
+    port = sim.open_pty(0)
+    with serial.Serial(port, 115200, timeout=0.05) as ser:
+        mav = common.MAVLink(ser, srcSystem=255, srcComponent=190)
+        sim.start(pace=1.0)
+        mav.heartbeat_send(common.MAV_TYPE_GCS, common.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        got = []
+        deadline = time.monotonic() + 3.0
+        while not got and time.monotonic() < deadline:
+            got = mav.parse_buffer(ser.read(64)) or []
+        sim.stop()
+    # the probe echoes: our own heartbeat comes back, byte for byte, CRC intact
+    assert [m.get_type() for m in got] == ["HEARTBEAT"]
+    assert got[0].get_srcSystem() == 255 and got[0].type == common.MAV_TYPE_GCS
+
+
+def test_pty_survives_the_client_closing_and_reopening(sim):
+    serial = pytest.importorskip("serial")
+    port = sim.open_pty(0)
+    sim.start(pace=1.0)
+    for text in (b"first client\n", b"second client\n"):
+        with serial.Serial(port, 115200, timeout=1.0) as ser:
+            ser.write(text)
+            assert ser.read(len(text)) == text
+    sim.stop()
+
+
+def test_stack_high_water_from_a_painted_stack(sim):
+    sim.paint_stack()
+    assert sim.stack_high_water() == 0
+    sim.feed(0, _stream(200))
+    sim.run_seconds(0.05)
+    used = sim.stack_high_water()
+    # main's frame plus a USART RX ISR (return address, SREG, call-clobbered regs)
+    assert 10 <= used <= 64
+
+
+def test_run_until_returns_simulated_time_or_times_out(sim):
+    sim.feed(1, b"ping")
+    got = bytearray()
+    took = sim.run_until(lambda: got.extend(sim.take(1)) or got == b"ping", timeout_s=0.1)
+    assert 4 * BYTE_S <= took <= 0.01
+    with pytest.raises(TimeoutError):
+        sim.run_until(lambda: False, timeout_s=0.02)
+
+
 def test_background_run_keeps_wall_clock_pace(sim):
     sim.start(pace=1.0)
     time.sleep(0.05)
@@ -252,6 +300,34 @@ def test_non_avr_elf_raises_a_clear_error(tmp_path):
     junk.write_bytes(b"not an elf at all, just text\n" * 4)
     with pytest.raises(AvrError, match="not an ELF"):
         AvrSim(junk)
+
+
+def test_truncated_avr_elf_raises_a_clear_error(probe_elf, tmp_path):
+    cut = tmp_path / "cut.elf"
+    cut.write_bytes(probe_elf.read_bytes()[:3000])
+    with pytest.raises(AvrError, match="no program"):
+        AvrSim(cut)
+
+
+def test_image_without_mmcu_section_warns_and_runs_at_16mhz(probe_elf, tmp_path):
+    bare = tmp_path / "bare.elf"
+    subprocess.run(["avr-objcopy", "-R", ".mmcu", str(probe_elf), str(bare)], check=True)
+    with pytest.warns(RuntimeWarning, match=".mmcu"):
+        s = AvrSim(bare)
+    with s:
+        assert s.frequency == 16_000_000        # the fallback clock
+        s.run_seconds(0.001)
+        assert int.from_bytes(s.read_symbol("probe_magic"), "little") == 0xC0FFEE42
+
+
+def test_mmcu_section_left_in_flash_is_refused(tmp_path):
+    # Linked without --section-start, .mmcu lands between .text and the .data
+    # load image, and simavr then loads .data where crt does not copy it from.
+    elf = tmp_path / "mmcu_in_flash.elf"
+    flags = [f for f in AVR_CFLAGS if not f.startswith("-Wl,--section-start")]
+    subprocess.run(["avr-gcc", *flags, str(FIXTURES / "avr_probe.c"), "-o", str(elf)], check=True)
+    with pytest.raises(AvrError, match="section-start=.mmcu=0x910000"):
+        AvrSim(elf)
 
 
 def test_a_halted_core_raises_avrhalted():
