@@ -4,7 +4,7 @@ Dorigo's Ant System: each of ``m`` ants builds a tour by eq. 10 with fixed alpha
 and eta = 1/d (eq. 11); then every pheromone evaporates by a fixed rho and every ant
 deposits Q / L_k on the edges of its tour (eq. 12). Initial pheromone m / C_nn (C_nn the
 nearest-neighbour tour), the setting of Dorigo & Stuetzle, "Ant Colony Optimization"
-(2004), section 3.3.1. Parameters: alpha 1, beta 3, rho 0.5 from that book's ranges
+(2004), section 3.3.1. Parameters: alpha 1, beta 5, rho 0.5 from that book's ranges
 (beta 2..5, rho 0.5); the tour budget is the improved ACO's (20 ants x 100 iterations).
 With local search every ant's tour is improved by 2-opt + Or-opt before the update.
 """
@@ -24,7 +24,7 @@ class ASParams:
     ants: int = 20
     iterations: int = 100
     alpha: float = 1.0
-    beta: float = 3.0
+    beta: float = 5.0
     rho: float = 0.5
     q: float = 1.0
 

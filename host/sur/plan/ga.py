@@ -15,11 +15,11 @@ from .problem import Problem
 
 @dataclass
 class GAParams:
-    population: int = 100
-    generations: int = 600
+    population: int = 30
+    generations: int = 2000
     tournament: int = 3
-    crossover: float = 0.9
-    mutation: float = 0.3
+    crossover: float = 0.7
+    mutation: float = 0.5
     elite: int = 2
 
 

@@ -18,8 +18,8 @@ from .problem import Problem
 
 @dataclass
 class GWOParams:
-    wolves: int = 40
-    iterations: int = 500
+    wolves: int = 100
+    iterations: int = 200
 
 
 def gwo(problem: Problem, rng: np.random.Generator, local_search: bool = False,
