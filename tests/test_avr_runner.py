@@ -110,14 +110,14 @@ def test_run_cycles_ends_at_the_deadline_of_a_sleeping_core(sim):
 @pytest.mark.parametrize("uart", [0, 1, 2, 3])
 def test_uart_echo_of_1000_bytes_through_feed_and_take(sim, uart):
     data = _stream(1000)
+    sim.run_seconds(0.001)              # boot: receivers enabled
     sim.feed(uart, data)                # > 63 bytes: the shim tops up simavr's FIFO
     sim.run_seconds(0.050)
     first = sim.take(uart)
-    # never faster than the line rate: 50 ms / (11 bit / 117647 Bd) = 534 bytes.
-    # simavr times the next RX byte from the firmware's UDR read and UDRE from the
-    # UDR write, so the probe's ISR/loop latency (~160 cycles a byte) makes it ~479.
+    # exactly the line rate: 50 ms / (11 bit / 117647 Bd) = 534.7 byte times,
+    # less the first byte's reception before its echo starts
     line_rate_bytes = 0.050 / BYTE_S
-    assert 0.85 * line_rate_bytes <= len(first) <= line_rate_bytes + 1
+    assert line_rate_bytes - 3 <= len(first) <= line_rate_bytes
     assert sim.rx_pending(uart) > 0
     sim.run_seconds(0.150)
     rest = sim.take(uart)
@@ -127,9 +127,7 @@ def test_uart_echo_of_1000_bytes_through_feed_and_take(sim, uart):
 
 
 def test_feed_and_take_from_another_thread_during_a_background_run(sim):
-    # 2000 bytes: simavr sends ~10 % slower than it receives at the same baud,
-    # so the probe's 256-byte ring overflows after ~2600 echoed bytes
-    data = _stream(2000)
+    data = _stream(5000)
     got = b""
     sim.start(pace=None)
     for k in range(0, len(data), 100):
