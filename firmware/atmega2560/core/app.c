@@ -13,6 +13,16 @@ static void send(const link_t *l, const mavlink_message_t *msg)
     (void)link_send(l, msg);
 }
 
+/* STATUSTEXT copies all 50 text bytes: give it a full, NUL-padded buffer. */
+static void send_text(app_t *a, uint8_t severity, const char *text)
+{
+    char buf[MAVLINK_MSG_STATUSTEXT_FIELD_TEXT_LEN] = {0};
+    strncpy(buf, text, sizeof buf);
+    mavlink_message_t msg;
+    mavlink_msg_statustext_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, severity, buf, 0, 0);
+    send(&a->host, &msg);
+}
+
 static void send_heartbeat(app_t *a)
 {
     mavlink_message_t msg;
@@ -193,10 +203,7 @@ static void handle_host(app_t *a, const mavlink_message_t *msg)
             return; /* unknown names get no answer (the protocol's convention) */
         }
         if (params_set(&a->params, (uint8_t)i, s.param_value) != HAL_OK) {
-            mavlink_message_t m;
-            mavlink_msg_statustext_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &m, MAV_SEVERITY_WARNING,
-                                             "PARAM_SET rejected: value outside limits", 0, 0);
-            send(&a->host, &m);
+            send_text(a, MAV_SEVERITY_WARNING, "PARAM_SET rejected: value outside limits");
         }
         send_param(a, (uint8_t)i); /* the value now in force */
         return;

@@ -1,0 +1,323 @@
+/* native.c - the native port (native.h) implementing the HAL (hal.h). */
+#include "native.h"
+#include "app.h"
+#include "hal.h"
+
+#include <string.h>
+
+#define BYTE_NS 86806u         /* 10 bits at 115200 baud */
+#define EE_BYTE_NS 3400000u    /* ATmega2560 datasheet: 3.4 ms per EEPROM byte */
+#define TICK_NS (1000000000u / APP_TICK_HZ)
+#define WIRE_LEN 16384u
+#define EE_QLEN 64u
+
+typedef struct {
+    uint8_t *buf;
+    uint32_t size, head, tail; /* head - tail bytes used; size a power of two */
+} fifo_t;
+
+static uint32_t fifo_used(const fifo_t *f) { return f->head - f->tail; }
+static uint32_t fifo_free(const fifo_t *f) { return f->size - fifo_used(f); }
+static void fifo_put(fifo_t *f, uint8_t c) { f->buf[f->head++ & (f->size - 1u)] = c; }
+static uint8_t fifo_get(fifo_t *f) { return f->buf[f->tail++ & (f->size - 1u)]; }
+
+typedef struct {
+    fifo_t wire_in, rx, tx, wire_out;
+    uint64_t rx_due_ns, tx_due_ns; /* when the byte on the wire completes */
+    uint16_t lost;
+} nuart_t;
+
+static uint8_t win[HAL_UART_COUNT][WIRE_LEN], wout[HAL_UART_COUNT][WIRE_LEN];
+static uint8_t rxb0[128], txb0[256], rxb1[128], txb1[32], rxb2[64], txb2[16]; /* the AVR port's sizes */
+static nuart_t uarts[HAL_UART_COUNT];
+
+static uint8_t eeprom[HAL_EEPROM_SIZE];
+static uint16_t eq_addr[EE_QLEN];
+static uint8_t eq_data[EE_QLEN];
+static uint32_t eq_head, eq_tail;
+static uint64_t ee_due_ns; /* when the byte being programmed completes; 0: idle */
+
+static app_t app;
+static uint64_t now_ns, tick_due_ns;
+static uint8_t reset_cause;
+static int reset_requested;
+static uint32_t resets;
+
+/* Clears what a reset clears: the MCU side (rings, EEPROM queue). The wires are outside
+ * the MCU: bytes in flight still arrive, bytes sent are still on their way to the host. */
+static void hw_clear(int wires)
+{
+    static uint8_t *const rxs[HAL_UART_COUNT] = {rxb0, rxb1, rxb2};
+    static uint8_t *const txs[HAL_UART_COUNT] = {txb0, txb1, txb2};
+    static const uint32_t rxn[HAL_UART_COUNT] = {sizeof rxb0, sizeof rxb1, sizeof rxb2};
+    static const uint32_t txn[HAL_UART_COUNT] = {sizeof txb0, sizeof txb1, sizeof txb2};
+    for (int i = 0; i < HAL_UART_COUNT; i++) {
+        /* Ring capacity is size - 1 on the AVR; keep the same usable room. */
+        nuart_t *u = &uarts[i];
+        if (wires) {
+            u->wire_in = (fifo_t){win[i], WIRE_LEN, 0, 0};
+            u->wire_out = (fifo_t){wout[i], WIRE_LEN, 0, 0};
+            u->rx_due_ns = 0;
+        }
+        u->rx = (fifo_t){rxs[i], rxn[i], 0, 0};
+        u->tx = (fifo_t){txs[i], txn[i], 0, 0};
+        u->tx_due_ns = 0;
+        u->lost = 0;
+    }
+    eq_head = eq_tail = 0;
+    ee_due_ns = 0;
+    reset_requested = 0;
+}
+
+static uint64_t boot_ns; /* when the firmware last started */
+
+static void boot(uint8_t cause, int wires)
+{
+    hw_clear(wires);
+    boot_ns = now_ns;
+    tick_due_ns = now_ns + TICK_NS;
+    reset_cause = cause;
+    app_init(&app);
+}
+
+void native_power_on(int erase)
+{
+    if (erase) {
+        memset(eeprom, 0xFF, sizeof eeprom);
+    }
+    resets = 0;
+    now_ns = 0;
+    boot(1u, 1);
+}
+
+void native_reset(uint8_t cause)
+{
+    boot(cause, 0); /* time goes on for the observer; the firmware's millis restart */
+}
+
+/* ---- HAL ---- */
+
+size_t hal_uart_read(uint8_t uart, uint8_t *buf, size_t max)
+{
+    if (uart >= HAL_UART_COUNT) {
+        return 0;
+    }
+    size_t n = 0;
+    while (n < max && fifo_used(&uarts[uart].rx)) {
+        buf[n++] = fifo_get(&uarts[uart].rx);
+    }
+    return n;
+}
+
+size_t hal_uart_write(uint8_t uart, const uint8_t *buf, size_t n)
+{
+    if (uart >= HAL_UART_COUNT || n > hal_uart_tx_free(uart)) {
+        return 0;
+    }
+    for (size_t i = 0; i < n; i++) {
+        fifo_put(&uarts[uart].tx, buf[i]);
+    }
+    return n;
+}
+
+size_t hal_uart_tx_free(uint8_t uart)
+{
+    return uart < HAL_UART_COUNT ? fifo_free(&uarts[uart].tx) - 1u : 0;
+}
+
+uint16_t hal_uart_rx_lost(uint8_t uart)
+{
+    return uart < HAL_UART_COUNT ? uarts[uart].lost : 0;
+}
+
+uint32_t hal_millis(void)
+{
+    return (uint32_t)((now_ns - boot_ns) / 1000000u);
+}
+
+void hal_eeprom_read(uint16_t addr, void *dst, uint16_t n)
+{
+    uint8_t *d = dst;
+    for (uint16_t i = 0; i < n; i++) {
+        uint32_t a = (uint32_t)addr + i;
+        d[i] = a < HAL_EEPROM_SIZE ? eeprom[a] : 0xFFu;
+    }
+}
+
+int hal_eeprom_write(uint16_t addr, const void *src, uint16_t n)
+{
+    const uint8_t *s = src;
+    if ((uint32_t)addr + n > HAL_EEPROM_SIZE) {
+        return -HAL_EINVAL;
+    }
+    if (n > hal_eeprom_write_free()) {
+        return -HAL_ENOSPC;
+    }
+    for (uint16_t i = 0; i < n; i++) {
+        eq_addr[eq_head % EE_QLEN] = (uint16_t)(addr + i);
+        eq_data[eq_head % EE_QLEN] = s[i];
+        eq_head++;
+    }
+    return HAL_OK;
+}
+
+uint16_t hal_eeprom_write_free(void)
+{
+    return (uint16_t)(EE_QLEN - 1u - (eq_head - eq_tail));
+}
+
+uint16_t hal_eeprom_pending(void)
+{
+    return (uint16_t)((eq_head - eq_tail) + (ee_due_ns ? 1u : 0u));
+}
+
+uint8_t hal_reset_cause(void)
+{
+    return reset_cause;
+}
+
+void hal_request_reset(void)
+{
+    reset_requested = 1;
+}
+
+uint16_t hal_stack_free(void)
+{
+    return 0; /* measured on the AVR image only */
+}
+
+void hal_cpu_load(uint16_t *busy_permille, uint32_t *step_cycles_max)
+{
+    *busy_permille = 0;
+    *step_cycles_max = 0;
+}
+
+/* ---- the simulated peripherals ---- */
+
+static uint64_t min_u64(uint64_t a, uint64_t b) { return a < b ? a : b; }
+
+void native_run_us(uint32_t us)
+{
+    const uint64_t end = now_ns + (uint64_t)us * 1000u;
+    while (now_ns < end) {
+        /* The next event: a byte completes on a wire, an EEPROM byte is programmed, a tick. */
+        uint64_t next = min_u64(end, tick_due_ns);
+        for (int i = 0; i < HAL_UART_COUNT; i++) {
+            nuart_t *u = &uarts[i];
+            if (fifo_used(&u->wire_in)) {
+                if (!u->rx_due_ns) {
+                    u->rx_due_ns = now_ns + BYTE_NS;
+                }
+                next = min_u64(next, u->rx_due_ns);
+            }
+            if (fifo_used(&u->tx)) {
+                if (!u->tx_due_ns) {
+                    u->tx_due_ns = now_ns + BYTE_NS;
+                }
+                next = min_u64(next, u->tx_due_ns);
+            }
+        }
+        if (!ee_due_ns && eq_head != eq_tail) {
+            ee_due_ns = now_ns + EE_BYTE_NS;
+        }
+        if (ee_due_ns) {
+            next = min_u64(next, ee_due_ns);
+        }
+        now_ns = next;
+
+        int wake = 0;
+        for (int i = 0; i < HAL_UART_COUNT; i++) {
+            nuart_t *u = &uarts[i];
+            if (u->rx_due_ns && u->rx_due_ns <= now_ns) {
+                uint8_t c = fifo_get(&u->wire_in);
+                if (fifo_free(&u->rx) > 1u) {
+                    fifo_put(&u->rx, c);
+                } else {
+                    u->lost++;
+                }
+                u->rx_due_ns = 0;
+                wake = 1;
+            }
+            if (u->tx_due_ns && u->tx_due_ns <= now_ns) {
+                uint8_t c = fifo_get(&u->tx);
+                if (fifo_free(&u->wire_out)) {
+                    fifo_put(&u->wire_out, c);
+                }
+                u->tx_due_ns = 0;
+                wake = 1;
+            }
+        }
+        if (ee_due_ns && ee_due_ns <= now_ns) {
+            eeprom[eq_addr[eq_tail % EE_QLEN]] = eq_data[eq_tail % EE_QLEN];
+            eq_tail++;
+            ee_due_ns = 0;
+            wake = 1;
+        }
+        if (tick_due_ns <= now_ns) {
+            tick_due_ns += TICK_NS;
+            app_tick(&app);
+            wake = 1;
+        }
+        if (wake) {
+            app_poll(&app);
+        }
+        if (reset_requested && fifo_used(&uarts[HAL_UART_HOST].tx) == 0) {
+            resets++;
+            native_reset(8u);
+        }
+    }
+}
+
+size_t native_feed(uint8_t uart, const uint8_t *buf, size_t n)
+{
+    if (uart >= HAL_UART_COUNT) {
+        return 0;
+    }
+    size_t k = 0;
+    while (k < n && fifo_free(&uarts[uart].wire_in)) {
+        fifo_put(&uarts[uart].wire_in, buf[k++]);
+    }
+    return k;
+}
+
+size_t native_take(uint8_t uart, uint8_t *buf, size_t max)
+{
+    if (uart >= HAL_UART_COUNT) {
+        return 0;
+    }
+    size_t k = 0;
+    while (k < max && fifo_used(&uarts[uart].wire_out)) {
+        buf[k++] = fifo_get(&uarts[uart].wire_out);
+    }
+    return k;
+}
+
+uint64_t native_time_us(void)
+{
+    return now_ns / 1000u;
+}
+
+uint32_t native_resets(void)
+{
+    return resets;
+}
+
+void native_eeprom_get(uint8_t *out)
+{
+    memcpy(out, eeprom, sizeof eeprom);
+}
+
+void native_eeprom_set(const uint8_t *in)
+{
+    memcpy(eeprom, in, sizeof eeprom);
+}
+
+uint16_t native_eeprom_pending(void)
+{
+    return hal_eeprom_pending();
+}
+
+uint16_t native_rx_lost(uint8_t uart)
+{
+    return hal_uart_rx_lost(uart);
+}

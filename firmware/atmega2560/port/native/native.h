@@ -1,0 +1,48 @@
+/*
+ * native.h - the native port: the core on a PC, in simulated time, for the HIL.
+ *
+ * The port stands in for the ATmega2560's peripherals: each UART has a wire on each side
+ * that moves one byte per 10 bit times at 115200 baud, into and out of RX/TX rings of the
+ * AVR port's sizes; the EEPROM programs its write queue at 3.4 ms a byte; the 50 Hz timer
+ * calls app_tick. Time moves only in native_run_us. One robot per process (the port's
+ * state is the hardware's, static). These declarations are also the cffi cdef.
+ */
+#ifndef SUR_NATIVE_H
+#define SUR_NATIVE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* Power on: EEPROM erased to 0xFF when erase is non-zero, kept otherwise; RAM, queues and
+ * wires cleared; time restarts at 0; app_init runs. */
+void native_power_on(int erase);
+
+/* A reset (cause: the MCUSR bits, 8 for the watchdog): like power_on(0) but the cause is
+ * reported and the EEPROM write queue is lost mid-way, as on the real part. */
+void native_reset(uint8_t cause);
+
+/* Runs the firmware for us microseconds of simulated time. */
+void native_run_us(uint32_t us);
+
+/* Bytes put on the wire into uart (host -> robot); returns how many the wire took
+ * (its buffer holds 16 KiB). */
+size_t native_feed(uint8_t uart, const uint8_t *buf, size_t n);
+
+/* Bytes the robot has sent on uart since the last call, up to max. */
+size_t native_take(uint8_t uart, uint8_t *buf, size_t max);
+
+/* Simulated time since power on, microseconds. */
+uint64_t native_time_us(void);
+
+/* Resets the firmware has requested and the port performed (watchdog). */
+uint32_t native_resets(void);
+
+/* The EEPROM image (4096 bytes), and EEPROM bytes queued but not yet programmed. */
+void native_eeprom_get(uint8_t *out);
+void native_eeprom_set(const uint8_t *in);
+uint16_t native_eeprom_pending(void);
+
+/* RX bytes lost on uart (ring full) since boot. */
+uint16_t native_rx_lost(uint8_t uart);
+
+#endif /* SUR_NATIVE_H */

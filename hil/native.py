@@ -1,0 +1,265 @@
+"""Run the native firmware build (the portable core on the native port) in simulated time.
+
+    sim = NativeSim()               # power on, EEPROM erased
+    port = sim.open_pty(0)          # /dev/pts/N bridged to USART0 (host link)
+    sim.start(pace=1.0)             # background thread, paced to the wall clock
+    ...                             # talk to `port` with pyserial / sur / pymavlink
+    sim.stop()
+
+The same surface as hil.avr.AvrSim (feed/take/run_seconds/start/stop/reset/eeprom_*), so a
+test can drive either the native build or the real AVR image. The native port keeps its
+state in static C variables (it is the hardware): one NativeSim per process at a time.
+Every method is safe to call from another thread while a background run is going.
+"""
+
+from __future__ import annotations
+
+import importlib.machinery
+import importlib.util
+import os
+import pty
+import termios
+import threading
+import time
+import tty
+
+from hil import native_build
+
+__all__ = ["NativeSim", "NativeError", "load_module"]
+
+EEPROM_SIZE = 4096
+UARTS = 3
+
+_modules: dict[str, object] = {}
+_owner: list["NativeSim"] = []
+
+
+class NativeError(RuntimeError):
+    """Anything the native runner cannot do."""
+
+
+def load_module(variant: str | None = None):
+    """The cffi module of the native build (built first when missing or stale).
+
+    variant: 'plain' or 'asan'; default from the environment SUR_NATIVE_VARIANT, else plain.
+    The asan variant needs the sanitizer runtimes preloaded (see the Makefile's test target).
+    """
+    variant = variant or os.environ.get("SUR_NATIVE_VARIANT", "plain")
+    if variant not in _modules:
+        so = native_build.build(variant)
+        name = native_build.VARIANTS[variant]["module"]
+        loader = importlib.machinery.ExtensionFileLoader(name, str(so))
+        spec = importlib.util.spec_from_file_location(name, str(so), loader=loader)
+        mod = importlib.util.module_from_spec(spec)
+        loader.exec_module(mod)
+        _modules[variant] = mod
+    return _modules[variant]
+
+
+class NativeSim:
+    """The native firmware, powered on. erase: start with an erased (0xFF) EEPROM;
+    eeprom: an image to load instead."""
+
+    UARTS = UARTS
+
+    def __init__(self, *, erase: bool = True, eeprom: bytes | None = None, variant: str | None = None):
+        for other in _owner:
+            other.close()
+        mod = load_module(variant)
+        self._ffi, self._lib = mod.ffi, mod.lib
+        self._lock = threading.RLock()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._error: BaseException | None = None
+        self._ptys: dict[int, int] = {}      # uart -> master fd
+        self._pty_names: dict[int, str] = {}
+        self._slave_fds: list[int] = []
+        self._lib.native_power_on(1 if erase else 0)
+        if eeprom is not None:
+            self.eeprom_write(eeprom)
+            self._lib.native_reset(1)
+        self._closed = False
+        _owner.append(self)
+
+    # ------------------------------------------------------------ lifecycle
+    def close(self) -> None:
+        if getattr(self, "_closed", True):
+            return
+        self.stop(raise_error=False)
+        for fd in list(self._ptys.values()) + self._slave_fds:
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._ptys.clear()
+        self._slave_fds.clear()
+        self._closed = True
+        if self in _owner:
+            _owner.remove(self)
+
+    def __enter__(self) -> "NativeSim":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------ time
+    @property
+    def time_s(self) -> float:
+        with self._lock:
+            return self._lib.native_time_us() / 1e6
+
+    @property
+    def resets(self) -> int:
+        with self._lock:
+            return int(self._lib.native_resets())
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _step(self, us: int) -> None:
+        with self._lock:
+            for u, fd in self._ptys.items():
+                try:
+                    data = os.read(fd, 4096)
+                except (BlockingIOError, OSError):
+                    data = b""
+                if data:
+                    self._lib.native_feed(u, data, len(data))
+            self._lib.native_run_us(us)
+            for u, fd in self._ptys.items():
+                out = self._take(u)
+                if out:
+                    try:
+                        os.write(fd, out)
+                    except OSError:
+                        pass  # nobody on the slave side: the bytes are lost, as on a cable
+
+    def run_seconds(self, seconds: float, pace: float | None = None, step_s: float = 0.001) -> None:
+        """Runs seconds of simulated time (pace as in AvrSim: None/0 unpaced, 1.0 real time)."""
+        if self.running:
+            raise NativeError("run_seconds() during a background run; stop() first")
+        self._run(seconds, pace, step_s, None)
+
+    def _run(self, seconds, pace, step_s, stop_event):
+        step_us = max(1, round(step_s * 1e6))
+        total_us = None if seconds is None else round(seconds * 1e6)
+        done = 0
+        t0_wall, t0_sim = time.monotonic(), self.time_s
+        while (total_us is None or done < total_us) and not (stop_event and stop_event.is_set()):
+            n = step_us if total_us is None else min(step_us, total_us - done)
+            self._step(n)
+            done += n
+            if pace:
+                ahead = (self.time_s - t0_sim) / pace - (time.monotonic() - t0_wall)
+                if ahead > 0:
+                    time.sleep(ahead)
+
+    def run_until(self, condition, timeout_s: float, step_s: float = 0.001) -> float:
+        """Runs until condition() is true; returns the simulated seconds it took.
+        Raises TimeoutError after timeout_s of simulated time."""
+        start = self.time_s
+        while not condition():
+            if self.time_s - start >= timeout_s:
+                raise TimeoutError(f"condition not met within {timeout_s} s of simulated time")
+            self.run_seconds(step_s, step_s=step_s)
+        return self.time_s - start
+
+    def start(self, pace: float | None = 1.0, chunk_s: float = 0.001) -> None:
+        """Runs in a background thread until stop()."""
+        if self.running:
+            raise NativeError("already running in the background")
+        self._stop.clear()
+        self._error = None
+
+        def loop():
+            try:
+                self._run(None, pace, chunk_s, self._stop)
+            except BaseException as exc:
+                self._error = exc
+
+        self._thread = threading.Thread(target=loop, name="native-sim", daemon=True)
+        self._thread.start()
+
+    def stop(self, raise_error: bool = True) -> None:
+        t = self._thread
+        if t is not None:
+            self._stop.set()
+            t.join()
+            self._thread = None
+        err, self._error = self._error, None
+        if err is not None and raise_error:
+            raise err
+
+    def reset(self, cause: int = 2) -> None:
+        """A reset (default cause: external reset pin): RAM and queues lost, EEPROM kept;
+        an EEPROM write in progress is cut where it stands."""
+        with self._lock:
+            self._lib.native_reset(cause)
+
+    # ------------------------------------------------------------ UARTs
+    def _uart(self, i: int) -> int:
+        if not 0 <= i < UARTS:
+            raise NativeError(f"no UART {i} (the native port has USART0..2)")
+        return i
+
+    def feed(self, i: int, data: bytes) -> None:
+        data = bytes(data)
+        with self._lock:
+            n = self._lib.native_feed(self._uart(i), data, len(data))
+        if n != len(data):
+            raise NativeError(f"UART{i} wire full: took {n} of {len(data)} bytes")
+
+    def _take(self, i: int) -> bytes:
+        buf = self._ffi.new("uint8_t[]", 16384)
+        n = self._lib.native_take(i, buf, len(buf))
+        return bytes(self._ffi.buffer(buf, n))
+
+    def take(self, i: int) -> bytes:
+        """Bytes USART i sent since the last take (empty for a pty-bridged UART)."""
+        with self._lock:
+            return self._take(self._uart(i))
+
+    def rx_lost(self, i: int) -> int:
+        with self._lock:
+            return int(self._lib.native_rx_lost(self._uart(i)))
+
+    def open_pty(self, i: int = 0) -> str:
+        """Bridges USART i to a new pty in raw mode; returns the slave path."""
+        self._uart(i)
+        if i in self._pty_names:
+            return self._pty_names[i]
+        master, slave = pty.openpty()
+        tty.setraw(slave, termios.TCSANOW)
+        os.set_blocking(master, False)
+        name = os.ttyname(slave)
+        with self._lock:
+            self._ptys[i] = master
+        self._slave_fds.append(slave)  # kept open so the master never sees EIO between clients
+        self._pty_names[i] = name
+        return name
+
+    # ------------------------------------------------------------ EEPROM
+    def eeprom_read(self, offset: int = 0, n: int | None = None) -> bytes:
+        n = EEPROM_SIZE - offset if n is None else n
+        if offset < 0 or n <= 0 or offset + n > EEPROM_SIZE:
+            raise NativeError(f"EEPROM read {offset}+{n} outside 0..{EEPROM_SIZE}")
+        buf = self._ffi.new("uint8_t[]", EEPROM_SIZE)
+        with self._lock:
+            self._lib.native_eeprom_get(buf)
+        return bytes(self._ffi.buffer(buf, EEPROM_SIZE))[offset:offset + n]
+
+    def eeprom_write(self, data: bytes, offset: int = 0) -> None:
+        data = bytes(data)
+        if offset < 0 or not data or offset + len(data) > EEPROM_SIZE:
+            raise NativeError(f"EEPROM write {offset}+{len(data)} outside 0..{EEPROM_SIZE}")
+        with self._lock:
+            img = bytearray(self.eeprom_read())
+            img[offset:offset + len(data)] = data
+            self._lib.native_eeprom_set(bytes(img))
+
+    @property
+    def eeprom_pending(self) -> int:
+        with self._lock:
+            return int(self._lib.native_eeprom_pending())

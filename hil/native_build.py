@@ -1,0 +1,110 @@
+"""Build the native firmware (portable core + native port) as a cffi extension.
+
+    python -m hil.native_build --variant plain   # build/native/_sur_native*.so
+    python -m hil.native_build --variant asan    # build/native-asan/, ASan + UBSan
+
+The core's C files are the very ones avr-gcc builds for the robot; they are compiled with
+the same warning flags (-Werror) into a static library, which the cffi wrapper links. The
+cdef is read from the port's own header, firmware/atmega2560/port/native/native.h.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FW = ROOT / "firmware" / "atmega2560"
+GEN = ROOT / "build" / "gen"
+NATIVE_H = FW / "port" / "native" / "native.h"
+
+STRICT = ["-std=gnu99", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wdouble-promotion",
+          "-Wstrict-prototypes", "-fPIC"]
+SAN = ["-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer"]
+VARIANTS = {
+    "plain": {"dir": ROOT / "build" / "native", "module": "_sur_native", "cflags": ["-O2", "-g"], "ldflags": []},
+    "asan": {"dir": ROOT / "build" / "native-asan", "module": "_sur_native_asan", "cflags": ["-O1", "-g"] + SAN,
+             "ldflags": SAN},
+}
+
+
+def sources() -> list[Path]:
+    return sorted((FW / "core").glob("*.c")) + [FW / "port" / "native" / "native.c"]
+
+
+def headers() -> list[Path]:
+    return sorted(FW.rglob("*.h")) + [GEN / "c" / "sur" / "mavlink.h"]
+
+
+def cdef_text() -> str:
+    text = NATIVE_H.read_text()
+    text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+    return "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("#"))
+
+
+def ensure_mavlink() -> None:
+    if not (GEN / "c" / "sur" / "mavlink.h").exists():
+        subprocess.run([sys.executable, str(ROOT / "tools" / "gen_mavlink.py"), "--xml",
+                        str(ROOT / "firmware" / "protocol" / "sur.xml"), "--out", str(GEN)], check=True)
+
+
+def built_module(variant: str) -> Path | None:
+    v = VARIANTS[variant]
+    found = sorted(v["dir"].glob(v["module"] + "*.so"))
+    return found[0] if found else None
+
+
+def up_to_date(variant: str) -> bool:
+    so = built_module(variant)
+    if so is None:
+        return False
+    newest = max(p.stat().st_mtime for p in sources() + headers() + [Path(__file__)])
+    return so.stat().st_mtime >= newest
+
+
+def build(variant: str = "plain", force: bool = False) -> Path:
+    """Builds the variant if anything changed; returns the extension's path."""
+    ensure_mavlink()
+    if not force and up_to_date(variant):
+        return built_module(variant)
+    from cffi import FFI
+
+    v = VARIANTS[variant]
+    out: Path = v["dir"]
+    obj_dir = out / "obj"
+    obj_dir.mkdir(parents=True, exist_ok=True)
+    incs = [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}",
+            "-isystem", str(GEN / "c"), "-isystem", str(GEN / "c" / "sur")]
+    objs = []
+    for src in sources():
+        obj = obj_dir / (src.stem + ".o")
+        subprocess.run(["gcc", *STRICT, *v["cflags"], *incs, "-c", str(src), "-o", str(obj)], check=True)
+        objs.append(str(obj))
+    lib = out / "libsurfw.a"
+    lib.unlink(missing_ok=True)
+    subprocess.run(["ar", "rcs", str(lib), *objs], check=True)
+
+    ffi = FFI()
+    ffi.cdef(cdef_text())
+    ffi.set_source(v["module"], '#include "native.h"', include_dirs=[str(FW / "port" / "native")],
+                   extra_objects=[str(lib)], extra_compile_args=v["cflags"], extra_link_args=v["ldflags"] + ["-lm"])
+    for old in out.glob(v["module"] + "*.so"):
+        old.unlink()
+    ffi.compile(tmpdir=str(out), verbose=False)
+    return built_module(variant)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variant", choices=sorted(VARIANTS), default="plain")
+    ap.add_argument("--force", action="store_true")
+    a = ap.parse_args(argv)
+    print(f"native firmware ({a.variant}): {build(a.variant, a.force)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
