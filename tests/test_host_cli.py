@@ -404,3 +404,12 @@ def test_library_upload_reports_progress_and_rejection_fields(peer_factory):
         assert (link.target_system, link.target_component) == (1, 1)
     assert (e.value.result_name, e.value.seq, e.value.exit_code) == ("MAV_MISSION_INVALID_PARAM7", 2, 6)
     assert seen == [(0, 3), (1, 3), (2, 3)]  # never (3, 3): the mission was not accepted
+
+
+def test_help_lists_the_transfer_commands_and_the_planner_ones(capsys):
+    pytest.importorskip("sur.plan.cli")
+    rc, out, _ = run(capsys, "--help")
+    assert rc == 0
+    listed = [line.split()[0] for line in out.splitlines() if line.startswith("    ") and line.split()]
+    assert listed[:3] == ["upload", "download", "clear"]
+    assert {"plan", "bench"} <= set(listed)
