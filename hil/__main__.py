@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -83,6 +84,7 @@ def _cmd_avr(args: argparse.Namespace) -> int:
             if args.link_file is not None:
                 _write_atomic(args.link_file, (pty + "\n").encode())
             print(f"robot on {pty}", flush=True)
+            t_start, c_start = time.monotonic(), sim.cycle
             end = None if args.seconds is None else sim.cycle + round(args.seconds * sim.frequency)
             chunk = sim.frequency // 100  # 10 ms of simulated time per C call
             while stop["signal"] is None:
@@ -101,7 +103,11 @@ def _cmd_avr(args: argparse.Namespace) -> int:
                         args.link_file.unlink()
                 except FileNotFoundError:
                     pass
-        print(f"stopped at {sim.time_s:.3f} s simulated ({sim.cycle} cycles)", file=sys.stderr)
+        host_s = time.monotonic() - t_start
+        ran = sim.cycle - c_start
+        print(f"stopped at {sim.time_s:.3f} s simulated ({sim.cycle} cycles); "
+              f"{ran / max(host_s, 1e-9) / 1e6:.1f} M cycles per host second "
+              f"({ran / sim.frequency / max(host_s, 1e-9):.2f}x real time)", file=sys.stderr)
     return 0
 
 
