@@ -64,6 +64,12 @@ class AvrSim:
 
     def __init__(self, elf_path, *, mmcu: str = "atmega2560", frequency: int = 16_000_000,
                  log_level: int = _LOG_ERROR):
+        self._s = None
+        self._thread: threading.Thread | None = None
+        self._thread_stop = threading.Event()
+        self._thread_error: BaseException | None = None
+        self._symbols: dict[str, Symbol] | None = None
+        self._ptys: dict[int, str] = {}
         self._mod = avr_build.load()
         self._ffi, self._lib = self._mod.ffi, self._mod.lib
         self.elf_path = Path(elf_path)
@@ -85,11 +91,6 @@ class AvrSim:
         if not self._lib.avrs_has_mmcu_section(s):
             warnings.warn(f"{self.elf_path} has no simavr .mmcu section: running as "
                           f"{mmcu} at {self.frequency} Hz", RuntimeWarning, stacklevel=2)
-        self._thread: threading.Thread | None = None
-        self._thread_stop = threading.Event()
-        self._thread_error: BaseException | None = None
-        self._symbols: dict[str, Symbol] | None = None
-        self._ptys: dict[int, str] = {}
 
     # ------------------------------------------------------------ life cycle
     def close(self) -> None:
