@@ -58,7 +58,7 @@ AVR_CFLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -std=gnu99 -Os -g \
               -I$(FW) -I$(FW)/core -I$(FW)/port/avr -isystem $(GEN)/c -isystem $(GEN)/c/sur \
               -idirafter /usr/include/simavr
 AVR_LDFLAGS := -mmcu=atmega2560 -Wl,--gc-sections -Wl,-Map=$(AVR_DIR)/sur.map \
-               -Wl,--section-start=.mmcu=0x910000
+               -Wl,--section-start=.mmcu=0x910000 -Wl,--undefined=_mmcu
 
 $(AVR_ELF): $(CORE_SRC) $(AVR_SRC) $(FW_HDR) $(MAVGEN_C) tools/fw_size.py
 	@mkdir -p $(AVR_DIR)

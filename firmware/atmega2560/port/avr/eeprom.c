@@ -16,39 +16,55 @@ static volatile uint8_t q_head, q_tail; /* head: main loop, tail: ISR */
 
 static uint8_t q_used(void) { return (uint8_t)((q_head - q_tail) & (QLEN - 1u)); }
 
+/* Programs the byte at the queue's tail. Interrupts off, EEPE clear, queue not empty. */
+static void program_next(void)
+{
+    uint8_t t = q_tail;
+    EEAR = q_addr[t];
+    EEDR = q_data[t];
+    /* EEMPE then EEPE within four cycles. */
+    EECR |= _BV(EEMPE);
+    EECR |= _BV(EEPE);
+    q_tail = (uint8_t)((t + 1u) & (QLEN - 1u));
+}
+
 ISR(EE_READY_vect)
 {
     if (q_head == q_tail) {
         EECR &= (uint8_t)~_BV(EERIE);
         return;
     }
-    uint8_t t = q_tail;
-    EEAR = q_addr[t];
-    EEDR = q_data[t];
-    /* EEMPE then EEPE within four cycles; interrupts are already off in the ISR. */
-    EECR |= _BV(EEMPE);
-    EECR |= _BV(EEPE);
-    q_tail = (uint8_t)((t + 1u) & (QLEN - 1u));
+    program_next();
+}
+
+/* Starts the writer when it is not running. On the part, EE_READY is a level interrupt
+ * that fires whenever EEPE is clear; simavr raises it only 3.4 ms after a write, never for
+ * an idle EEPROM. Programming the first byte here and letting the interrupt take the rest
+ * is right for both. */
+static void kick(void)
+{
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        if (q_head != q_tail && !(EECR & _BV(EERIE))) {
+            if (!(EECR & _BV(EEPE))) {
+                program_next();
+            }
+            EECR |= _BV(EERIE);
+        }
+    }
 }
 
 void hal_eeprom_read(uint16_t addr, void *dst, uint16_t n)
 {
     uint8_t *d = dst;
     /* Pause the writer between bytes, wait for the byte in progress, read, resume. */
-    uint8_t was_on;
-    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
-    {
-        was_on = EECR & _BV(EERIE);
-        EECR &= (uint8_t)~_BV(EERIE);
-    }
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { EECR &= (uint8_t)~_BV(EERIE); }
     eeprom_busy_wait();
     for (uint16_t i = 0; i < n; i++) {
         uint16_t a = (uint16_t)(addr + i);
         d[i] = a < HAL_EEPROM_SIZE ? eeprom_read_byte((const uint8_t *)(uintptr_t)a) : 0xFFu;
     }
-    if (was_on) {
-        EECR |= _BV(EERIE);
-    }
+    kick();
 }
 
 int hal_eeprom_write(uint16_t addr, const void *src, uint16_t n)
@@ -66,7 +82,7 @@ int hal_eeprom_write(uint16_t addr, const void *src, uint16_t n)
         q_data[h] = s[i];
         q_head = (uint8_t)((h + 1u) & (QLEN - 1u));
     }
-    EECR |= _BV(EERIE); /* EE_READY fires at once when the EEPROM is idle */
+    kick();
     return HAL_OK;
 }
 
