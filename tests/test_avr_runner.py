@@ -377,3 +377,19 @@ def test_cli_missing_elf_fails_with_a_message(tmp_path):
                          capture_output=True, text=True, timeout=30)
     assert res.returncode == 1
     assert "does not exist" in res.stderr
+
+
+# ------------------------------------------------------------------ the robot image
+SUR_ELF = REPO / "build" / "avr" / "sur.elf"
+
+
+@pytest.mark.skipif(not SUR_ELF.exists(), reason="build/avr/sur.elf not built (make firmware)")
+def test_robot_image_boots_and_sends_heartbeats_on_usart0():
+    common = pytest.importorskip("pymavlink.dialects.v20.common")
+    with AvrSim(SUR_ELF) as s:
+        s.run_seconds(2.5)
+        parser = common.MAVLink(None)
+        msgs = parser.parse_buffer(s.take(0)) or []
+    beats = [m for m in msgs if m.get_type() == "HEARTBEAT"]
+    assert len(beats) >= 2                       # 1 Hz
+    assert all(m.type == common.MAV_TYPE_SUBMARINE for m in beats)
