@@ -368,8 +368,10 @@ class AvrSim:
             self.write_ram(lo, bytes([value]) * (sp - lo + 1))
 
     def stack_high_water(self, value: int = 0xA5) -> int:
-        """Deepest stack use in bytes since paint_stack(): __stack minus the lowest
-        address whose paint was overwritten, plus one."""
+        """Deepest stack use in bytes: __stack minus the lowest address between
+        _end and __stack whose paint is gone, plus one. Works with paint_stack()
+        or with a firmware that paints the region itself (pass its value; the
+        robot image paints 0xC5 at boot)."""
         lo, hi = self._stack_region()
         ram = self.read_ram(lo, hi - lo + 1)
         still_painted = len(ram) - len(ram.lstrip(bytes([value])))
