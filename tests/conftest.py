@@ -1,0 +1,55 @@
+"""Shared fixtures: the robot backends (native build through cffi, real AVR image in simavr)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+AVR_ELF = REPO / "build" / "avr" / "sur.elf"
+
+os.environ.setdefault("COLUMNS", "100")
+os.environ.setdefault("NO_COLOR", "1")
+
+
+def _native():
+    from hil.native import NativeSim
+    return NativeSim()
+
+
+def _avr():
+    from hil.avr import AvrSim
+    if not AVR_ELF.exists():
+        raise FileNotFoundError(f"{AVR_ELF} is missing: run `make firmware` (make test does)")
+    return AvrSim(AVR_ELF)
+
+
+BACKENDS = {"native": _native, "avr": _avr}
+
+
+@pytest.fixture(params=[pytest.param("native", marks=pytest.mark.native),
+                        pytest.param("avr", marks=pytest.mark.avr)])
+def robot(request):
+    """A freshly powered robot with an erased EEPROM, on each backend."""
+    r = BACKENDS[request.param]()
+    r.kind = request.param
+    yield r
+    r.close()
+
+
+@pytest.fixture
+def native_robot():
+    r = _native()
+    r.kind = "native"
+    yield r
+    r.close()
+
+
+@pytest.fixture
+def avr_robot():
+    r = _avr()
+    r.kind = "avr"
+    yield r
+    r.close()

@@ -1,0 +1,111 @@
+"""A ground station that lives in simulated time, for tests that need exact control of when
+things happen (a reset in the middle of an upload, a burst of garbage between two frames).
+
+It talks to a robot backend (hil.native.NativeSim or hil.avr.AvrSim) through the robot's
+USART0 bytes: feed() to send, take() to receive, run_seconds() to let simulated time pass.
+It is deliberately independent of sur.mission: the tests of sur go through a pty like a
+person would, this one checks the firmware's side of the protocol message by message.
+"""
+
+from __future__ import annotations
+
+from sur import dialect
+
+mavlink = dialect.load()
+
+
+class SimGcs:
+    def __init__(self, robot, sysid: int = 255, compid: int = 190, step_s: float = 0.002):
+        self.robot = robot
+        self.tx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.tx.robust_parsing = True
+        self.rx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.rx.robust_parsing = True
+        self.step_s = step_s
+        self.inbox: list = []
+
+    # ---- bytes and messages
+    def send(self, msg) -> None:
+        self.robot.feed(0, msg.pack(self.tx))
+
+    def send_raw(self, data: bytes) -> None:
+        self.robot.feed(0, data)
+
+    def _pump(self) -> None:
+        data = self.robot.take(0)
+        if data:
+            for m in self.rx.parse_buffer(data) or []:
+                if m.get_type() != "BAD_DATA":
+                    self.inbox.append(m)
+
+    def run(self, seconds: float) -> None:
+        """Lets simulated time pass, collecting what the robot sends."""
+        t_end = self.robot.time_s + seconds
+        while self.robot.time_s < t_end - 1e-9:
+            self.robot.run_seconds(min(self.step_s, t_end - self.robot.time_s))
+            self._pump()
+
+    def recv(self, types, timeout_s: float = 2.0, pred=None):
+        """The first message of one of types (oldest first) within timeout_s of simulated
+        time, or None."""
+        types = {types} if isinstance(types, str) else set(types)
+        t_end = self.robot.time_s + timeout_s
+        while True:
+            for i, m in enumerate(self.inbox):
+                if m.get_type() in types and (pred is None or pred(m)):
+                    del self.inbox[i]
+                    return m
+            if self.robot.time_s >= t_end:
+                return None
+            self.robot.run_seconds(self.step_s)
+            self._pump()
+
+    def drain(self) -> None:
+        self._pump()
+        self.inbox.clear()
+
+    # ---- the mission protocol, GCS side, minimal and strict
+    def upload(self, items, timeout_s: float = 3.0) -> int:
+        """Uploads [(x, y, z), ...] or encoded MISSION_ITEM_INT argument dicts; returns the
+        MAV_MISSION_RESULT of the final ACK (or raises AssertionError on silence)."""
+        self.drain()
+        self.send(mavlink.MAVLink_mission_count_message(1, 1, len(items), 0))
+        while True:
+            m = self.recv(("MISSION_REQUEST_INT", "MISSION_ACK"), timeout_s)
+            assert m is not None, "robot went silent during upload"
+            if m.get_type() == "MISSION_ACK":
+                return m.type
+            self.send(item_int(m.seq, items[m.seq]))
+
+    def download(self, timeout_s: float = 2.0) -> list[tuple]:
+        """The stored mission as [(seq, frame, command, p1, p2, p3, p4, x, y, z, autocontinue)]."""
+        self.drain()
+        self.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0))
+        c = self.recv("MISSION_COUNT", timeout_s)
+        assert c is not None, "no MISSION_COUNT"
+        out = []
+        for seq in range(c.count):
+            self.send(mavlink.MAVLink_mission_request_int_message(1, 1, seq, 0))
+            it = self.recv("MISSION_ITEM_INT", timeout_s, pred=lambda m, s=seq: m.seq == s)
+            assert it is not None, f"no MISSION_ITEM_INT {seq}"
+            out.append(item_tuple(it))
+        self.send(mavlink.MAVLink_mission_ack_message(1, 1, 0, 0))
+        return out
+
+
+def item_int(seq: int, item) -> object:
+    """MISSION_ITEM_INT for seq from (x, y, z) in metres or a dict of fields."""
+    f = dict(frame=1, command=16, current=0, autocontinue=1, param1=0.0, param2=0.0, param3=0.0,
+             param4=0.0, x=0, y=0, z=0.0, mission_type=0)
+    if isinstance(item, dict):
+        f.update(item)
+    else:
+        x, y, z = item
+        f.update(x=round(x * 1e4), y=round(y * 1e4), z=z)
+    return mavlink.MAVLink_mission_item_int_message(1, 1, seq, f["frame"], f["command"], f["current"],
+                                                    f["autocontinue"], f["param1"], f["param2"], f["param3"],
+                                                    f["param4"], f["x"], f["y"], f["z"], f["mission_type"])
+
+
+def item_tuple(m) -> tuple:
+    return (m.seq, m.frame, m.command, m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z, m.autocontinue)
