@@ -1,0 +1,136 @@
+"""`make demo`: the main job, end to end, as a person at the pool would run it.
+
+1. The paper's 12-target pool mission (section 4.3: the ten listed points, start and end at
+   the origin), converted to the world frame W (z down, metres), as a targets CSV.
+2. `sur plan` plans the closed tour (improved ACO + local search) and writes the mission.
+3. The real robot image (build/avr/sur.elf) runs in simavr, paced to the wall clock, with
+   USART0 on a pty (`python -m hil avr`).
+4. `sur upload` sends the mission through the pty; `sur download` reads it back.
+5. A table of what went up and what came back, the figures, and a report under --out.
+
+Later issues grow this into the full swim with obstacles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from sur import wpl
+
+REPO = Path(__file__).resolve().parent.parent
+
+# Paper section 4.3, 12-target experiment, cm with depth negative -> W metres, z down.
+PAPER_12 = [(125, 0, 0), (125, 0, -30), (250, 0, -30), (250, 0, 0), (250, 150, 0), (250, 150, -30),
+            (125, 150, -30), (125, 150, 0), (0, 150, -30), (0, 0, -30)]
+LABELS = "ABCDEFGHIK"
+
+
+def paper_targets_w() -> list[tuple[float, float, float]]:
+    return [(x / 100.0, y / 100.0, -z / 100.0) for x, y, z in PAPER_12]
+
+
+def run(cmd: list[str], what: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    t0 = time.monotonic()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    r.elapsed = time.monotonic() - t0
+    if r.returncode != 0:
+        raise SystemExit(f"demo: {what} failed (exit {r.returncode}):\n{r.stderr.strip()}")
+    return r
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description="plan, upload and read back the paper's pool mission")
+    ap.add_argument("--out", type=Path, default=REPO / "build" / "demo")
+    ap.add_argument("--elf", type=Path, default=REPO / "build" / "avr" / "sur.elf")
+    a = ap.parse_args(argv)
+    out: Path = a.out
+    out.mkdir(parents=True, exist_ok=True)
+    py = sys.executable
+
+    targets = out / "targets.csv"
+    targets.write_text("x_m,y_m,z_m\n" + "".join(f"{x:g},{y:g},{z:g}\n" for x, y, z in paper_targets_w()))
+    mission = out / "mission.waypoints"
+    print("== 1. plan the tour: sur plan (improved ACO + local search)")
+    r = run([py, "-m", "sur", "plan", str(targets), "--algo", "improved-aco", "--seed", "1", "-o", str(mission),
+             "--plot", str(out / "tour.png"), "--json"], "sur plan")
+    plan = json.loads(r.stdout)
+    exact = json.loads(run([py, "-m", "sur", "plan", str(targets), "--algo", "exact", "--json"], "exact").stdout)
+    order = " -> ".join(["Start"] + [LABELS[i] for i in plan["order"]] + ["End"])
+    print(f"   tour {order}")
+    print(f"   length {plan['length_m']:.4f} m (Held-Karp optimum {exact['length_m']:.4f} m), "
+          f"planned in {plan['elapsed_s'] * 1000:.0f} ms")
+
+    print("== 2. start the robot image in simavr (python -m hil avr), USART0 on a pty")
+    link = out / "robot.pty"
+    link.unlink(missing_ok=True)
+    eeprom = out / "eeprom.bin"
+    eeprom.unlink(missing_ok=True)  # a fresh robot: erased EEPROM
+    sim = subprocess.Popen([py, "-m", "hil", "avr", "--elf", str(a.elf), "--pace", "1.0", "--eeprom", str(eeprom),
+                            "--link-file", str(link)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        while not link.exists():
+            if sim.poll() is not None or time.monotonic() - t0 > 20:
+                raise SystemExit(f"demo: the simulator did not start:\n{sim.stderr.read()}")
+            time.sleep(0.05)
+        port = link.read_text().strip()
+        print(f"   robot on {port}")
+
+        print(f"== 3. sur upload {mission.name} --port {port}")
+        up = run([py, "-m", "sur", "upload", str(mission), "--port", port], "sur upload")
+        print(f"   {up.stderr.strip().splitlines()[-1] if up.stderr.strip() else 'uploaded'} ({up.elapsed:.2f} s)")
+        back = out / "downloaded.waypoints"
+        print(f"== 4. sur download --port {port} -o {back.name}")
+        dn = run([py, "-m", "sur", "download", "--port", port, "-o", str(back)], "sur download")
+        print(f"   downloaded ({dn.elapsed:.2f} s)")
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        try:
+            _, err = sim.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            sim.kill()
+            _, err = sim.communicate()
+    speed = (err or "").strip().splitlines()[-1] if err and err.strip() else ""
+
+    sent, got = wpl.read(mission), wpl.read(back)
+    rows = []
+    print("\n  seq  target      x_m      y_m      z_m   | downloaded x, y, z         same")
+    for i, s in enumerate(sent):
+        g = got[i] if i < len(got) else None
+        label = LABELS[plan["order"][i]] if i < len(plan["order"]) else "End"
+        same = g is not None and s.same_as(g)
+        rows.append((i, label, s, g, same))
+        gtxt = f"{g.x:7.4f}, {g.y:7.4f}, {g.z:7.4f}" if g else "missing"
+        print(f"  {i:3d}  {label:6s} {s.x:8.4f} {s.y:8.4f} {s.z:8.4f}   | {gtxt:26s} {'yes' if same else 'NO'}")
+    ok = len(sent) == len(got) and all(r[4] for r in rows)
+    print(f"\n  {len(sent)} items sent, {len(got)} read back, {'all identical' if ok else 'MISMATCH'}")
+    print(f"  upload {up.elapsed:.2f} s and download {dn.elapsed:.2f} s wall time, each including the "
+          f"process start and the wait for the robot's 1 Hz heartbeat")
+    if speed:
+        print(f"  simulator: {speed}")
+
+    report = out / "report.md"
+    lines = ["# SUR IV demo: the paper's 12-target pool mission", "",
+             f"Tour ({plan['algo']}, seed {plan['seed']}): {order}", "",
+             f"Length {plan['length_m']:.4f} m; Held-Karp optimum {exact['length_m']:.4f} m.", "",
+             "![tour](tour.png)", "",
+             f"Uploaded to build/avr/sur.elf in simavr through {port} with `sur upload` "
+             f"({up.elapsed:.2f} s), read back with `sur download` ({dn.elapsed:.2f} s): "
+             f"{'identical' if ok else 'MISMATCH'}.", "",
+             "| seq | target | x_m | y_m | z_m | read back |", "|---|---|---|---|---|---|"]
+    lines += [f"| {i} | {label} | {s.x:.4f} | {s.y:.4f} | {s.z:.4f} | {'same' if same else 'DIFFERENT'} |"
+              for i, label, s, g, same in rows]
+    report.write_text("\n".join(lines) + "\n")
+    print(f"\n  report: {report.relative_to(REPO) if report.is_relative_to(REPO) else report}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
