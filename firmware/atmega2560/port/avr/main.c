@@ -93,15 +93,28 @@ void hal_request_reset(void)
     reset_requested = true;
 }
 
+/* Walks down from the lowest byte known to be used until 128 painted bytes in a row: a
+ * few thousand cycles, not a scan of all free RAM. A frame with an untouched hole longer
+ * than that could hide deeper use; the simulator's full scan (bench) gives the exact mark. */
 uint16_t hal_stack_free(void)
 {
     extern uint8_t _end;
     extern uint8_t __stack;
-    uint16_t n = 0;
-    for (const volatile uint8_t *p = &_end; p <= &__stack && *p == STACK_PAINT; p++) {
-        n++;
+    static const volatile uint8_t *edge;
+    if (edge == NULL) {
+        edge = &__stack;
     }
-    return n;
+    const volatile uint8_t *p = edge;
+    for (uint8_t gap = 0; p > &_end && gap < 128u;) {
+        p--;
+        if (*p != STACK_PAINT) {
+            edge = p;
+            gap = 0;
+        } else {
+            gap++;
+        }
+    }
+    return (uint16_t)(edge - &_end);
 }
 
 void hal_cpu_load(uint16_t *busy_permille, uint32_t *step_cycles_max)

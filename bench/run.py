@@ -1,0 +1,37 @@
+"""`make bench`: every benchmark, its figures printed and written under --out.
+
+    python -m bench.run --out build/bench [--quick]
+
+- firmware: bench.firmware (issue 2: upload time against its floor, sizes, stack, step cycles)
+- planners: `sur bench planners` (issue 3: tour length and time against the LKH optimum)
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+from bench import firmware
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=REPO / "build" / "bench")
+    ap.add_argument("--quick", action="store_true", help="smaller planner runs (a smoke test)")
+    a = ap.parse_args(argv)
+    print("== firmware", flush=True)
+    print(firmware.summary(firmware.run(a.out)), flush=True)
+    print(f"   (written to {a.out / 'firmware.json'})\n", flush=True)
+    print("== planners", flush=True)
+    cmd = [sys.executable, "-m", "sur", "bench", "planners", "--out", str(a.out / "planners")]
+    if a.quick:
+        cmd.append("--quick")
+    return subprocess.run(cmd).returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main())
