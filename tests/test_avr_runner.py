@@ -43,7 +43,7 @@ def build_probe(name: str) -> Path:
     if elf.exists() and elf.stat().st_mtime >= src.stat().st_mtime:
         return elf
     if shutil.which("avr-gcc") is None:
-        pytest.skip("avr-gcc not installed")
+        pytest.fail("avr-gcc not installed: run `make setup`")
     PROBE_DIR.mkdir(parents=True, exist_ok=True)
     tmp = elf.with_suffix(f".{os.getpid()}.tmp")
     subprocess.run(["avr-gcc", *AVR_CFLAGS, str(src), "-o", str(tmp)], check=True)
@@ -149,7 +149,7 @@ def test_uart_bytes_fed_before_rxen_wait_for_the_receiver(probe_elf):
 
 
 def test_pty_echo_with_pyserial_while_running_paced_in_background(sim):
-    serial = pytest.importorskip("serial")
+    import serial
     port = sim.open_pty(0)
     assert port.startswith("/dev/pts/")
     data = _stream(1000)
@@ -171,8 +171,8 @@ def test_pty_echo_with_pyserial_while_running_paced_in_background(sim):
 
 
 def test_pymavlink_heartbeat_round_trip_through_the_pty(sim):
-    serial = pytest.importorskip("serial")
-    common = pytest.importorskip("pymavlink.dialects.v20.common")
+    import serial
+    import pymavlink.dialects.v20.common as common
     port = sim.open_pty(0)
     with serial.Serial(port, 115200, timeout=0.05) as ser:
         mav = common.MAVLink(ser, srcSystem=255, srcComponent=190)
@@ -189,7 +189,7 @@ def test_pymavlink_heartbeat_round_trip_through_the_pty(sim):
 
 
 def test_pty_survives_the_client_closing_and_reopening(sim):
-    serial = pytest.importorskip("serial")
+    import serial
     port = sim.open_pty(0)
     sim.start(pace=1.0)
     for text in (b"first client\n", b"second client\n"):
@@ -383,9 +383,8 @@ def test_cli_missing_elf_fails_with_a_message(tmp_path):
 SUR_ELF = REPO / "build" / "avr" / "sur.elf"
 
 
-@pytest.mark.skipif(not SUR_ELF.exists(), reason="build/avr/sur.elf not built (make firmware)")
 def test_robot_image_boots_and_sends_heartbeats_on_usart0():
-    common = pytest.importorskip("pymavlink.dialects.v20.common")
+    import pymavlink.dialects.v20.common as common
     with AvrSim(SUR_ELF) as s:
         s.run_seconds(2.5)
         parser = common.MAVLink(None)

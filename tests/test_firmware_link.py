@@ -8,7 +8,7 @@ import struct
 
 import pytest
 
-from simgcs import SimGcs, mavlink
+from hil.simgcs import SimGcs, mavlink
 
 PARAMS = {"WV_X_MIN": 0.0, "WV_X_MAX": 3.0, "WV_Y_MIN": 0.0, "WV_Y_MAX": 2.0, "WV_Z_MIN": 0.0,
           "WV_Z_MAX": 0.6, "WP_RADIUS": 0.10, "CRUISE_SPD": 0.15}

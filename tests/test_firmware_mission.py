@@ -9,7 +9,7 @@ import struct
 
 import pytest
 
-from simgcs import SimGcs, item_int, mavlink
+from hil.simgcs import SimGcs, item_int, mavlink
 
 CAPACITY = 128
 # The paper's pool, the default work volume: x 0..3.0, y 0..2.0, z 0..0.6 m.

@@ -407,7 +407,7 @@ def test_library_upload_reports_progress_and_rejection_fields(peer_factory):
 
 
 def test_help_lists_the_transfer_commands_and_the_planner_ones(capsys):
-    pytest.importorskip("sur.plan.cli")
+    import sur.plan.cli  # noqa: F401  (the planner registers its commands)
     rc, out, _ = run(capsys, "--help")
     assert rc == 0
     listed = [line.split()[0] for line in out.splitlines() if line.startswith("    ") and line.split()]

@@ -64,12 +64,14 @@ def test_paper_faithful_improved_aco_without_local_search_beats_the_ant_system_o
     assert np.mean(lens["improved-aco"]) < np.mean(lens["aco"])
 
 
-def test_local_search_shortens_every_baseline_on_50_targets():
+def test_local_search_polishes_the_baselines_final_tour_on_50_targets():
     problem = _random(50, 9)
     for algo in ("pso", "ga", "gwo"):
         without = plan(problem, algo=algo, seed=3, local_search=False).length_m
         with_ls = plan(problem, algo=algo, seed=3, local_search=True).length_m
-        assert with_ls < without
+        assert with_ls <= without
+        if algo != "ga":  # random-key swarms end far from a 2-opt optimum; the GA may end on one
+            assert with_ls < 0.8 * without
 
 
 def test_one_and_two_targets_and_a_start_away_from_the_origin():
