@@ -55,10 +55,10 @@ def test_improved_aco_with_local_search_is_within_half_a_percent_on_random_ten_t
     assert max(gaps) <= 0.005
 
 
-def test_paper_faithful_improved_aco_without_local_search_beats_the_ant_system_on_60_targets():
+def test_paper_faithful_improved_aco_without_local_search_beats_the_ant_system_on_100_targets():
     lens = {a: [] for a in ("improved-aco", "aco")}
-    for seed in range(3):
-        problem = _random(60, 200 + seed)
+    for seed in range(4):
+        problem = _random(100, 200 + seed)
         for a in lens:
             lens[a].append(plan(problem, algo=a, seed=seed, local_search=False).length_m)
     assert np.mean(lens["improved-aco"]) < np.mean(lens["aco"])

@@ -99,11 +99,11 @@ def test_alpha_rises_and_beta_falls_over_the_run_and_shape_the_weights():
     problem = Problem(np.array([[0.0, 0, 0], [0.5, 0, 0], [0.5, 0.5, 0]]))
     colony = ImprovedACO(problem, np.random.default_rng(0), ImprovedACOParams(iterations=11))
     assert [colony.alpha(t) for t in (1, 6, 11)] == pytest.approx([1.0, 1.5, 2.0])
-    assert [colony.beta(t) for t in (1, 6, 11)] == pytest.approx([5.0, 3.5, 2.0])
+    assert [colony.beta(t) for t in (1, 6, 11)] == pytest.approx([6.0, 5.0, 4.0])
     tau = np.full((3, 3), 2.0)
-    # d(0,1) = 0.5, eta = 2: t = 1 gives 2^1 2^5 = 64, t = 11 gives 2^2 2^2 = 16
-    assert colony.weights(tau, 1)[0, 1] == pytest.approx(64.0)
-    assert colony.weights(tau, 11)[0, 1] == pytest.approx(16.0)
+    # d(0,1) = 0.5, eta = 2: t = 1 gives 2^1 2^6 = 128, t = 11 gives 2^2 2^4 = 64
+    assert colony.weights(tau, 1)[0, 1] == pytest.approx(128.0)
+    assert colony.weights(tau, 11)[0, 1] == pytest.approx(64.0)
 
 
 def test_initial_pheromone_is_uniform_plus_the_pso_best_tour_which_becomes_the_first_best():

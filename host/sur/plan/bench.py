@@ -152,11 +152,65 @@ def run(out_dir, quick: bool = False, progress=None) -> str:
                           mean_time_s=b[:, 1].mean(), max_time_s=b[:, 1].max()))
     _write_csv(os.path.join(out_dir, "headline.csv"), head_rows)
 
+    # ---- ablation: each improvement of the paper switched off in turn (no local search)
+    abl_rows = ablation(head_n, 4 if quick else 10, say)
+    _write_csv(os.path.join(out_dir, "ablation.csv"), abl_rows)
+
     _plots(out_dir, rows, conv, conv_n)
     summary = _summary(rows, head_rows, refs, head_n, sizes, runs, time.perf_counter() - t_start)
+    summary += "\n\n" + _ablation_text(abl_rows)
     with open(os.path.join(out_dir, "summary.txt"), "w", encoding="utf-8") as f:
         f.write(summary + "\n")
     return summary
+
+
+def ablation_variants():
+    """(name, ImprovedACOParams) with one of the paper's mechanisms switched off each."""
+    from .improved_aco import ImprovedACOParams
+    from .pso import PSOParams
+
+    full = ImprovedACOParams()
+    return [
+        ("improved-aco (all five)", full),
+        ("fixed rho = 0.5 (no eq. 14)", ImprovedACOParams(rho_min=full.rho)),
+        ("fixed alpha 1, beta 5", ImprovedACOParams(alpha1=full.alpha0, beta1=full.beta0)),
+        ("fixed alpha 1, beta 2", ImprovedACOParams(alpha0=1.0, alpha1=1.0, beta0=2.0, beta1=2.0)),
+        ("no PSO-trained pheromone", ImprovedACOParams(pso=PSOParams(particles=0, iterations=0))),
+        ("every elite ant deposits (no eq. 18 draw)", ImprovedACOParams(probabilistic_deposit=False)),
+        ("no elite selection: all 20 ants deposit", ImprovedACOParams(elite_fraction=1.0, best_weight=4.0)),
+        ("no best-so-far deposit (e = 0)", ImprovedACOParams(best_weight=0.0)),
+    ]
+
+
+def ablation(n: int, instances: int, say=lambda m: None):
+    """Mean gap to LKH of the improved ACO without local search, one mechanism off at a time."""
+    from .improved_aco import ImprovedACO
+
+    problems = []
+    for s in range(instances):
+        p = Problem.from_targets(random_targets(n, np.random.default_rng(90_000 + s)))
+        problems.append((p, lkh(p)[0]))
+    rows = []
+    for name, params in ablation_variants():
+        gaps, times = [], []
+        for s, (p, ref) in enumerate(problems):
+            t0 = time.perf_counter()
+            r = ImprovedACO(p, np.random.default_rng(s), params).run(local_search=False)
+            times.append(time.perf_counter() - t0)
+            gaps.append(100 * (r.length / ref - 1))
+        rows.append(dict(variant=name, n=n, instances=instances, mean_gap_pct=float(np.mean(gaps)),
+                         worst_gap_pct=float(np.max(gaps)), mean_time_s=float(np.mean(times))))
+    say("bench planners: ablation done")
+    return rows
+
+
+def _ablation_text(rows) -> str:
+    r0 = rows[0]
+    lines = [f"Ablation, improved ACO without local search: origin + {r0['n']} targets, {r0['instances']} instances",
+             f"{'variant':<44}{'mean gap %':>12}{'worst gap %':>13}{'mean time s':>13}"]
+    for r in rows:
+        lines.append(f"{r['variant']:<44}{_z(r['mean_gap_pct']):>12.3f}{_z(r['worst_gap_pct']):>13.3f}{r['mean_time_s']:>13.3f}")
+    return "\n".join(lines)
 
 
 def _write_csv(path, rows):

@@ -17,8 +17,11 @@ incomplete or self-contradictory, the reading used here is stated with each chan
    kept while the colony explores, and old trails are forgotten fast near the end.
 3. **Dynamic alpha and beta.** The paper gives no formula; the reading is a linear
    schedule over the iterations, alpha from alpha0 = 1 up to alpha1 = 2 and beta from
-   beta0 = 5 down to beta1 = 2: at first the ants follow the distances (the pheromone
-   carries little information yet), later the learnt trails.
+   beta0 = 6 down to beta1 = 4: at first the ants follow the distances (the pheromone
+   carries little information yet), later more the learnt trails. (Measured on 16
+   tuning instances of 100 targets, not the benchmark's: beta falling to 2 leaves the
+   colony 5.0 % above the optimum, 6 -> 4 3.0 %, a fixed 5 3.6 %; a return to alpha0,
+   beta0 on stagnation did not help and is not used.)
 4. **PSO-trained initial pheromone (eq. 17).** Before the colony starts, a random-key
    particle swarm (pso.py; eq. 17 with its random factors, fitness 1/distance, eq. 16)
    searches the tour space; its best tour is deposited on the uniform initial pheromone
@@ -52,13 +55,14 @@ class ImprovedACOParams:
     iterations: int = 100
     alpha0: float = 1.0
     alpha1: float = 2.0
-    beta0: float = 5.0
-    beta1: float = 2.0
+    beta0: float = 6.0
+    beta1: float = 4.0
     rho: float = 0.5
     rho_min: float = 0.1
     elite_fraction: float = 0.2
     best_weight: float | None = None  # e of eq. 13; None: the number of elite ants
     q: float = 1.0
+    probabilistic_deposit: bool = True  # eq. 18's draw; False: every elite ant deposits
     pso: PSOParams = field(default_factory=lambda: PSOParams(particles=20, iterations=50))
 
 
@@ -122,7 +126,7 @@ class ImprovedACO:
         draws = self.rng.random(len(elite))
         deposited = []
         for k, u in zip(elite, draws):
-            if u < c_pbest / lengths[k]:
+            if u < c_pbest / lengths[k] or not self.p.probabilistic_deposit:
                 deposit(tau, tours[k], self.p.q * c_gbest / lengths[k])
                 deposited.append(int(k))
         deposit(tau, self.best_tour, self.e * self.p.q * c_gbest / self.best_len)
