@@ -13,7 +13,11 @@ Outputs in the chosen folder:
 - ``sizes.csv``: n, run, algo, local_search, length_m, lkh_m, gap_pct, time_s, for
   n = 5..100 step 5, 5 runs (Tables 1-2 and Figs 13-14 of the paper).
 - ``fig13_length.png``, ``fig14_time.png``: mean length (and LKH) and mean time by n.
-- ``convergence.csv``, ``fig15_convergence.png``: best length by iteration at n = 100.
+- ``convergence.csv``, ``fig15_convergence.png``: best length by iteration at n = 100,
+  drawn against the tours built so far (iterations times population size), so that the
+  algorithms' very different iteration sizes compare fairly.
+- ``ablation.csv``: the improved ACO without local search with one of the paper's
+  mechanisms switched off at a time (the headline instances, 10 of them).
 - ``headline.csv``: origin + 100 targets, 20 instances: every algorithm's mean and worst
   gap and mean time; improved ACO with local search at 1000 targets.
 - ``summary.txt``: the tables that the command prints.
@@ -71,6 +75,20 @@ def run_pair(problem: Problem, algo: str, seed: int):
     return out
 
 
+def tours_per_iteration() -> dict:
+    """algo -> (tours built per iteration, tours built before the first iteration)."""
+    from .aco import ASParams
+    from .ga import GAParams
+    from .gwo import GWOParams
+    from .improved_aco import ImprovedACOParams
+    from .pso import PSOParams
+
+    ia = ImprovedACOParams()
+    return {"improved-aco": (ia.ants, ia.pso.particles * (ia.pso.iterations + 1)),
+            "aco": (ASParams().ants, 0), "pso": (PSOParams().particles, PSOParams().particles),
+            "ga": (GAParams().population, GAParams().population), "gwo": (GWOParams().wolves, GWOParams().wolves)}
+
+
 def _label(algo, ls):
     return f"{algo}{'+LS' if ls else ''}"
 
@@ -105,10 +123,13 @@ def run(out_dir, quick: bool = False, progress=None) -> str:
     problem = instance(conv_n, 0)
     conv_ref, _ = lkh(problem)
     conv = []
+    tpi = tours_per_iteration()
     for algo in ALGOS:
+        per, before = tpi[algo]
         for ls, _, _, hist in run_pair(problem, algo, 0):
             for i, L in enumerate(hist, start=1):
-                conv.append(dict(algo=algo, local_search=ls, iteration=i, best_length_m=L, lkh_m=conv_ref))
+                conv.append(dict(algo=algo, local_search=ls, iteration=i, tours_built=before + per * i,
+                                 best_length_m=L, lkh_m=conv_ref))
     _write_csv(os.path.join(out_dir, "convergence.csv"), conv)
     say(f"bench planners: convergence done ({time.perf_counter() - t_start:.0f} s)")
 
@@ -259,7 +280,7 @@ def _plots(out_dir, rows, conv, conv_n):
         ax = fig.add_subplot(1, 2, col + 1)
         ref = None
         for algo in ALGOS:
-            pts = [(c["iteration"], c["best_length_m"]) for c in conv if c["algo"] == algo and c["local_search"] == ls]
+            pts = [(c["tours_built"], c["best_length_m"]) for c in conv if c["algo"] == algo and c["local_search"] == ls]
             if pts:
                 a = np.array(pts)
                 ax.plot(a[:, 0], a[:, 1], color=colours[algo], label=algo)
@@ -268,7 +289,7 @@ def _plots(out_dir, rows, conv, conv_n):
             ax.axhline(ref, color="k", ls="--", label="LKH optimum")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("iteration (generation)")
+        ax.set_xlabel("tours built (iterations x population; improved ACO after its PSO training)")
         ax.set_ylabel("best tour length so far (m)")
         ax.set_title(f"{conv_n} targets, {'with' if ls else 'without'} local search", fontsize=10)
         ax.grid(True, alpha=0.3)

@@ -15,6 +15,7 @@ import os
 import sys
 import tempfile
 
+import numpy as np
 from ..errors import SurError, UsageError
 from . import ALGORITHMS, plan
 from .problem import Problem, parse_point, read_targets
@@ -71,6 +72,12 @@ def _plot_png(problem: Problem, result, title: str) -> bytes:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("depth z (m)")
+    span = np.ptp(problem.points, axis=0)
+    top = max(float(span.max()), 1e-9)
+    # true proportions, except that a thin depth range is drawn at least 0.3 of the widest
+    ax.set_box_aspect([max(float(v), 0.3 * top) for v in span])
+    from matplotlib.ticker import MaxNLocator
+    ax.zaxis.set_major_locator(MaxNLocator(4))
     ax.invert_zaxis()
     ax.set_title(title, fontsize=9)
     ax.legend(loc="upper left", fontsize=8)

@@ -1,0 +1,27 @@
+"""``sur bench planners --quick``: the smoke run writes every table and figure with sane numbers."""
+
+import csv
+
+from sur.cli import main
+
+
+def test_quick_bench_writes_csv_and_png_and_prints_the_summary(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "planners", "--out", str(out), "--quick"]) == 0
+    printed, progress = capsys.readouterr()
+    assert "Headline" in printed and "Ablation" in printed
+    assert "bench planners:" in progress  # progress goes to stderr
+    for name in ("sizes.csv", "convergence.csv", "headline.csv", "ablation.csv", "summary.txt",
+                 "fig13_length.png", "fig14_time.png", "fig15_convergence.png"):
+        assert (out / name).stat().st_size > 0, name
+    rows = list(csv.DictReader(open(out / "sizes.csv")))
+    # quick: n = 5 and 10, one run, LKH + 5 algorithms x (with, without local search)
+    assert len(rows) == 2 * (1 + 10)
+    for r in rows:
+        assert float(r["gap_pct"]) > -1e-3  # nobody beats the optimum on 5-10 targets
+        assert float(r["length_m"]) > 0 and float(r["time_s"]) >= 0
+    head = {(r["algo"], r["local_search"]): r for r in csv.DictReader(open(out / "headline.csv"))}
+    assert float(head[("improved-aco", "True")]["mean_gap_pct"]) <= 0.5
+    conv = list(csv.DictReader(open(out / "convergence.csv")))
+    ia = [float(r["best_length_m"]) for r in conv if r["algo"] == "improved-aco" and r["local_search"] == "False"]
+    assert len(ia) == 100 and all(b <= a for a, b in zip(ia, ia[1:]))
