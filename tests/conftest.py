@@ -29,27 +29,23 @@ def _avr():
 BACKENDS = {"native": _native, "avr": _avr}
 
 
+def _powered(kind: str):
+    r = BACKENDS[kind]()
+    r.kind = kind
+    return r
+
+
 @pytest.fixture(params=[pytest.param("native", marks=pytest.mark.native),
                         pytest.param("avr", marks=pytest.mark.avr)])
 def robot(request):
     """A freshly powered robot with an erased EEPROM, on each backend."""
-    r = BACKENDS[request.param]()
-    r.kind = request.param
+    r = _powered(request.param)
     yield r
     r.close()
 
 
 @pytest.fixture
 def native_robot():
-    r = _native()
-    r.kind = "native"
-    yield r
-    r.close()
-
-
-@pytest.fixture
-def avr_robot():
-    r = _avr()
-    r.kind = "avr"
+    r = _powered("native")
     yield r
     r.close()

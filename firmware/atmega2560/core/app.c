@@ -154,18 +154,13 @@ static uint8_t do_command(app_t *a, const mavlink_command_long_t *c)
     }
 }
 
-static bool for_us(uint8_t sys, uint8_t comp)
-{
-    return (sys == SUR_SYSID || sys == 0) && (comp == SUR_COMPID || comp == MAV_COMP_ID_ALL);
-}
-
 static void handle_host(app_t *a, const mavlink_message_t *msg)
 {
     switch (msg->msgid) {
     case MAVLINK_MSG_ID_COMMAND_LONG: {
         mavlink_command_long_t c;
         mavlink_msg_command_long_decode(msg, &c);
-        if (for_us(c.target_system, c.target_component)) {
+        if (link_for_us(c.target_system, c.target_component)) {
             send_command_ack(a, msg, c.command, do_command(a, &c));
         }
         return;
@@ -173,7 +168,7 @@ static void handle_host(app_t *a, const mavlink_message_t *msg)
     case MAVLINK_MSG_ID_PARAM_REQUEST_LIST: {
         mavlink_param_request_list_t r;
         mavlink_msg_param_request_list_decode(msg, &r);
-        if (for_us(r.target_system, r.target_component)) {
+        if (link_for_us(r.target_system, r.target_component)) {
             a->param_stream = 0;
             a->param_peer_sys = msg->sysid;
             a->param_peer_comp = msg->compid;
@@ -183,7 +178,7 @@ static void handle_host(app_t *a, const mavlink_message_t *msg)
     case MAVLINK_MSG_ID_PARAM_REQUEST_READ: {
         mavlink_param_request_read_t r;
         mavlink_msg_param_request_read_decode(msg, &r);
-        if (!for_us(r.target_system, r.target_component)) {
+        if (!link_for_us(r.target_system, r.target_component)) {
             return;
         }
         int i = r.param_index >= 0 ? r.param_index : params_find(r.param_id);
@@ -195,7 +190,7 @@ static void handle_host(app_t *a, const mavlink_message_t *msg)
     case MAVLINK_MSG_ID_PARAM_SET: {
         mavlink_param_set_t s;
         mavlink_msg_param_set_decode(msg, &s);
-        if (!for_us(s.target_system, s.target_component)) {
+        if (!link_for_us(s.target_system, s.target_component)) {
             return;
         }
         int i = params_find(s.param_id);

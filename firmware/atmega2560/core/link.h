@@ -26,6 +26,13 @@ bool link_recv(link_t *l, mavlink_message_t *msg);
  * false (and queues nothing) when it has not. */
 bool link_send(const link_t *l, const mavlink_message_t *msg);
 
+/* True when a message's target ids address this vehicle (0 = broadcast). */
+static inline bool link_for_us(uint8_t target_system, uint8_t target_component)
+{
+    return (target_system == SUR_SYSID || target_system == 0)
+        && (target_component == SUR_COMPID || target_component == MAV_COMP_ID_ALL);
+}
+
 /* Room check before packing: true when a frame with this payload length fits now. */
 bool link_can_send(const link_t *l, uint8_t payload_len);
 

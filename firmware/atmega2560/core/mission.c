@@ -16,11 +16,6 @@ typedef struct {
     float z;
 } rx_item_t;
 
-static bool for_us(uint8_t sys, uint8_t comp)
-{
-    return (sys == SUR_SYSID || sys == 0) && (comp == SUR_COMPID || comp == MAV_COMP_ID_ALL);
-}
-
 static int32_t e4(float v)
 {
     return (int32_t)lroundf(v * 1e4f);
@@ -182,7 +177,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
     case MAVLINK_MSG_ID_MISSION_COUNT: {
         mavlink_mission_count_t c;
         mavlink_msg_mission_count_decode(msg, &c);
-        if (!for_us(c.target_system, c.target_component) || m->state == MIS_LANDING) {
+        if (!link_for_us(c.target_system, c.target_component) || m->state == MIS_LANDING) {
             return; /* while a commit lands (< 0.3 s) the peer's retry finds us ready */
         }
         if (c.mission_type != MAV_MISSION_TYPE_MISSION) {
@@ -200,7 +195,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
     case MAVLINK_MSG_ID_MISSION_CLEAR_ALL: {
         mavlink_mission_clear_all_t c;
         mavlink_msg_mission_clear_all_decode(msg, &c);
-        if (!for_us(c.target_system, c.target_component) || m->state == MIS_LANDING) {
+        if (!link_for_us(c.target_system, c.target_component) || m->state == MIS_LANDING) {
             return;
         }
         if (c.mission_type != MAV_MISSION_TYPE_MISSION && c.mission_type != MAV_MISSION_TYPE_ALL) {
@@ -214,7 +209,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
     case MAVLINK_MSG_ID_MISSION_ITEM_INT: {
         mavlink_mission_item_int_t i;
         mavlink_msg_mission_item_int_decode(msg, &i);
-        if (!for_us(i.target_system, i.target_component)) {
+        if (!link_for_us(i.target_system, i.target_component)) {
             return;
         }
         rx_item_t r = {.seq = i.seq, .command = i.command, .frame = i.frame, .autocontinue = i.autocontinue,
@@ -226,7 +221,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
     case MAVLINK_MSG_ID_MISSION_ITEM: {
         mavlink_mission_item_t i;
         mavlink_msg_mission_item_decode(msg, &i);
-        if (!for_us(i.target_system, i.target_component)) {
+        if (!link_for_us(i.target_system, i.target_component)) {
             return;
         }
         bool xok = f_isfinite(i.x) && f_abs(i.x) < 800.0f, yok = f_isfinite(i.y) && f_abs(i.y) < 800.0f;
@@ -239,7 +234,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
     case MAVLINK_MSG_ID_MISSION_REQUEST_LIST: {
         mavlink_mission_request_list_t r;
         mavlink_msg_mission_request_list_decode(msg, &r);
-        if (!for_us(r.target_system, r.target_component)) {
+        if (!link_for_us(r.target_system, r.target_component)) {
             return;
         }
         uint16_t n = r.mission_type == MAV_MISSION_TYPE_MISSION ? mstore_count(&m->store) : 0;
@@ -253,7 +248,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
         /* The two messages share their layout up to mission_type (seq, target ids, type). */
         mavlink_mission_request_int_t r;
         mavlink_msg_mission_request_int_decode(msg, &r);
-        if (!for_us(r.target_system, r.target_component)) {
+        if (!link_for_us(r.target_system, r.target_component)) {
             return;
         }
         if (r.mission_type != MAV_MISSION_TYPE_MISSION) {
@@ -266,7 +261,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
     case MAVLINK_MSG_ID_MISSION_SET_CURRENT: {
         mavlink_mission_set_current_t s;
         mavlink_msg_mission_set_current_decode(msg, &s);
-        if (!for_us(s.target_system, s.target_component) || s.seq >= mstore_count(&m->store)) {
+        if (!link_for_us(s.target_system, s.target_component) || s.seq >= mstore_count(&m->store)) {
             return;
         }
         m->current = s.seq;
