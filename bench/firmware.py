@@ -32,12 +32,20 @@ PAINT = 0xC5
 
 
 class CountingGcs(SimGcs):
-    """SimGcs that counts the bytes on the host wire, both ways."""
+    """SimGcs that counts the bytes on the host wire, both ways, and when each item was
+    requested."""
 
     def __init__(self, robot):
         super().__init__(robot, step_s=0.0005)
         self.bytes_up = 0
         self.bytes_down = 0
+        self.requests: list[tuple[float, int]] = []
+
+    def recv(self, types, timeout_s: float = 2.0, pred=None):
+        m = super().recv(types, timeout_s, pred)
+        if m is not None and m.get_type() == "MISSION_REQUEST_INT":
+            self.requests.append((self.robot.time_s, m.seq))
+        return m
 
     def send(self, msg):
         data = msg.pack(self.tx)
@@ -73,7 +81,8 @@ def upload_figures(robot, n: int = 100) -> dict:
     floor = max(wire_s, ee_s)
     back = gcs.download()
     assert len(back) == n
-    return {"items": n, "upload_s": t, "wire_bytes_total": wire_bytes, "wire_bytes_up": protocol_up,
+    gcs.requests_rel = [(tr - t0, seq) for tr, seq in gcs.requests]
+    return {"requests": gcs.requests_rel, "items": n, "upload_s": t, "wire_bytes_total": wire_bytes, "wire_bytes_up": protocol_up,
             "wire_floor_s": wire_s, "eeprom_bytes": ee_bytes, "eeprom_floor_s": ee_s, "floor_s": floor,
             "ratio_to_floor": t / floor}
 
@@ -131,8 +140,38 @@ def run(out: Path) -> dict:
     with NativeSim() as nsim:
         res["native_upload"] = upload_figures(nsim)
     out.mkdir(parents=True, exist_ok=True)
+    plot_upload(res, out / "upload.png")
+    for k in ("avr_upload", "native_upload"):
+        res[k].pop("requests")
     (out / "firmware.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
+
+
+def plot_upload(res: dict, path: Path) -> None:
+    """Items requested over simulated time, AVR and native, beside the EEPROM floor."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key, label in (("avr_upload", "AVR image in simavr"), ("native_upload", "native build")):
+        r = res[key]
+        t = [a for a, _ in r["requests"]] + [r["upload_s"]]
+        k = [b for _, b in r["requests"]] + [r["items"]]
+        ax.step(t, k, where="post", label=f"{label}: {r['upload_s']:.3f} s")
+    u = res["avr_upload"]
+    ax.plot([0, u["eeprom_floor_s"]], [0, u["items"]], "k--", lw=1,
+            label=f"EEPROM floor, 3.4 ms/byte: {u['eeprom_floor_s']:.3f} s")
+    ax.plot([0, u["wire_floor_s"]], [0, u["items"]], "k:", lw=1, label=f"wire floor, 115200 8N1: {u['wire_floor_s']:.3f} s")
+    ax.set_xlabel("simulated time since MISSION_COUNT (s)")
+    ax.set_ylabel("items requested")
+    ax.set_title(f"Upload of {u['items']} items: {u['ratio_to_floor']:.3f} x the physical floor")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def summary(r: dict) -> str:
