@@ -17,7 +17,7 @@ Outputs in the chosen folder:
   drawn against the tours built so far (iterations times population size), so that the
   algorithms' very different iteration sizes compare fairly.
 - ``ablation.csv``: the improved ACO without local search with one of the paper's
-  mechanisms switched off at a time (the headline instances, 10 of them).
+  mechanisms switched off at a time (the 20 headline instances).
 - ``headline.csv``: origin + 100 targets, 20 instances: every algorithm's mean and worst
   gap and mean time; improved ACO with local search at 1000 targets.
 - ``summary.txt``: the tables that the command prints.
@@ -174,7 +174,7 @@ def run(out_dir, quick: bool = False, progress=None) -> str:
     _write_csv(os.path.join(out_dir, "headline.csv"), head_rows)
 
     # ---- ablation: each improvement of the paper switched off in turn (no local search)
-    abl_rows = ablation(head_n, 4 if quick else 10, say)
+    abl_rows = ablation(head_n, 4 if quick else head_seeds, say)
     _write_csv(os.path.join(out_dir, "ablation.csv"), abl_rows)
 
     _plots(out_dir, rows, conv, conv_n)
