@@ -25,3 +25,16 @@ def test_quick_bench_writes_csv_and_png_and_prints_the_summary(tmp_path, capsys)
     conv = list(csv.DictReader(open(out / "convergence.csv")))
     ia = [float(r["best_length_m"]) for r in conv if r["algo"] == "improved-aco" and r["local_search"] == "False"]
     assert len(ia) == 100 and all(b <= a for a, b in zip(ia, ia[1:]))
+
+
+def test_lkh_reference_equals_held_karp_on_ten_targets():
+    import numpy as np
+    import pytest
+
+    from sur.plan.bench import lkh
+    from sur.plan.exact import held_karp
+    from sur.plan.problem import Problem, random_targets
+
+    for seed in range(3):
+        problem = Problem.from_targets(random_targets(10, np.random.default_rng(40 + seed)))
+        assert lkh(problem)[0] == pytest.approx(held_karp(problem)[1], rel=1e-9)
