@@ -115,6 +115,19 @@ def test_bad_start_is_refused(capsys, six):
     assert rc == 2 and "--start must be X,Y,Z" in err
 
 
+def test_negative_seed_is_refused(capsys, six):
+    rc, _, err = _run(capsys, "plan", six, "--seed", "-1")
+    assert rc == 2 and "--seed must be a non-negative integer" in err
+
+
+def test_a_spreadsheet_bom_and_crlf_lines_are_accepted(capsys, tmp_path):
+    f = tmp_path / "t.csv"
+    f.write_bytes("\ufeffx_m,y_m,z_m\r\n1,0,0\r\n1,1,0.2\r\n0,0,0\r\n".encode("utf-8"))
+    rc, out, _ = _run(capsys, "plan", f, "--json")
+    # a target at the start costs nothing: 1 + sqrt(1.04) + sqrt(2.04)
+    assert rc == 0 and json.loads(out)["length_m"] == pytest.approx(1 + 1.04 ** 0.5 + 2.04 ** 0.5, abs=1e-6)
+
+
 def test_missing_file_is_refused(capsys, tmp_path):
     rc, _, err = _run(capsys, "plan", tmp_path / "nope.csv")
     assert rc == 3 and "no such file" in err

@@ -112,6 +112,8 @@ def cmd_plan(args) -> int:
 
     if args.algo not in ALGORITHMS:
         raise UsageError(f"unknown algorithm {args.algo!r}; choose one of {', '.join(ALGORITHMS)}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be a non-negative integer, got {args.seed}")
     start = parse_point(args.start)
     for path, what in ((args.output, "-o"), (args.plot, "--plot")):
         if path:

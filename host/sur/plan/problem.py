@@ -135,7 +135,7 @@ def parse_targets(text: str, name: str = "<targets>") -> np.ndarray:
 
 def read_targets(path) -> np.ndarray:
     try:
-        with open(path, encoding="utf-8", newline="") as f:
+        with open(path, encoding="utf-8-sig", newline="") as f:  # -sig: a spreadsheet's BOM
             text = f.read()
     except FileNotFoundError:
         raise InputFileError(f"{path}: no such file") from None
