@@ -15,8 +15,8 @@ def test_quick_bench_writes_csv_and_png_and_prints_the_summary(tmp_path, capsys)
                  "fig13_length.png", "fig14_time.png", "fig15_convergence.png"):
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader(open(out / "sizes.csv")))
-    # quick: n = 5 and 10, one run, LKH + 5 algorithms x (with, without local search)
-    assert len(rows) == 2 * (1 + 10)
+    # quick: n = 5 and 10, one run, LKH + 6 algorithms x (with, without local search)
+    assert len(rows) == 2 * (1 + 12)
     for r in rows:
         assert float(r["gap_pct"]) > -1e-3  # nobody beats the optimum on 5-10 targets
         assert float(r["length_m"]) > 0 and float(r["time_s"]) >= 0

@@ -9,8 +9,8 @@ One interface for every algorithm::
 
 The algorithms share the distance matrix and take a numpy Generator made from the seed,
 so a seed fixes the tour. ``improved-aco`` is the paper's algorithm (improved_aco.py),
-``aco`` the Ant System it compares against, ``pso``, ``ga``, ``gwo`` the other baselines
-of its section 3.4, ``exact`` Held-Karp (up to 12 targets). ``local_search`` adds 2-opt +
+``aco`` the Ant System it compares against, ``pso`` (set-based PSO), ``ga``, ``gwo`` the
+other baselines of its section 3.4 (``pso-rk``, random-key PSO, for the benchmark), ``exact`` Held-Karp (up to 12 targets). ``local_search`` adds 2-opt +
 Or-opt (inside the colony for the ant algorithms, as a final polish for the others).
 """
 
@@ -25,6 +25,8 @@ from ..errors import UsageError
 from .problem import Problem, canonical, read_targets, parse_targets, random_targets, POOL_6, POOL_12
 
 ALGORITHMS = ("improved-aco", "aco", "pso", "ga", "gwo", "exact")
+#: Also accepted by :func:`plan` (library and benchmark): the random-key PSO.
+EXTRA_ALGORITHMS = ("pso-rk",)
 
 
 @dataclass
@@ -50,6 +52,8 @@ def solver(algo: str):
     elif algo == "aco":
         from .aco import ant_system as f
     elif algo == "pso":
+        from .spso import spso as f
+    elif algo == "pso-rk":
         from .pso import pso as f
     elif algo == "ga":
         from .ga import ga as f
@@ -63,7 +67,7 @@ def solver(algo: str):
             tour, length = held_karp(problem)
             return Result(tour=tour, length=length)
     else:
-        raise UsageError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS)}")
+        raise UsageError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS + EXTRA_ALGORITHMS)}")
     return f
 
 
@@ -83,5 +87,5 @@ def plan(problem: Problem, algo: str = "improved-aco", seed: int = 0, local_sear
                       length_m=float(problem.length(tour)), elapsed_s=elapsed, history=np.asarray(history))
 
 
-__all__ = ["ALGORITHMS", "PlanResult", "Problem", "plan", "solver", "read_targets", "parse_targets",
+__all__ = ["ALGORITHMS", "EXTRA_ALGORITHMS", "PlanResult", "Problem", "plan", "solver", "read_targets", "parse_targets",
            "random_targets", "POOL_6", "POOL_12"]

@@ -96,6 +96,62 @@ int tsp_construct(int n, const double *w, const int *cand, int k, int m,
     return 0;
 }
 
+/* Set-based PSO position update (Chen et al. 2010, S-PSO): build a tour node by node.
+ * At node j take, among the unvisited k, first the arcs (j, k) of the velocity whose
+ * possibility v[j*n+k] is at least cut[j] (a uniform draw per node), then the arcs of the
+ * particle's current tour (xnext/xprev), then the nearest unvisited node; within a group
+ * the shortest arc wins. */
+int tsp_spso_construct(int n, const double *d, const int *cand, int k, const double *v,
+                       const int *xnext, const int *xprev, int start, const double *cut,
+                       int *tour)
+{
+    if (n < 1 || k < 1)
+        return -1;
+    unsigned char *visited = calloc((size_t)n, 1);
+    if (!visited)
+        return -2;
+    int cur = start;
+    tour[0] = cur;
+    visited[cur] = 1;
+    for (int step = 1; step < n; ++step) {
+        const double *vr = v + (size_t)cur * (size_t)n;
+        const double *dr = d + (size_t)cur * (size_t)n;
+        int next = -1;
+        double best = 0.0;
+        for (int j = 0; j < n; ++j) {
+            if (!visited[j] && vr[j] > 0.0 && vr[j] >= cut[cur] && (next < 0 || dr[j] < best)) {
+                next = j;
+                best = dr[j];
+            }
+        }
+        if (next < 0) {
+            int a = xnext[cur], b = xprev[cur];
+            if (!visited[a])
+                next = a;
+            if (!visited[b] && (next < 0 || dr[b] < dr[next]))
+                next = b;
+        }
+        if (next < 0) {
+            const int *cr = cand + (size_t)cur * (size_t)k;
+            for (int c = 0; c < k && next < 0; ++c)
+                if (!visited[cr[c]])
+                    next = cr[c];
+        }
+        if (next < 0) {
+            for (int j = 0; j < n; ++j)
+                if (!visited[j] && (next < 0 || dr[j] < best)) {
+                    next = j;
+                    best = dr[j];
+                }
+        }
+        tour[step] = next;
+        visited[next] = 1;
+        cur = next;
+    }
+    free(visited);
+    return 0;
+}
+
 /* ------------------------------------------------------------------ local search */
 
 typedef struct {

@@ -36,10 +36,10 @@ from . import plan
 from .common import polish
 from .problem import Problem, random_targets
 
-ALGOS = ("improved-aco", "aco", "pso", "ga", "gwo")
-POLISHED = ("pso", "ga", "gwo")  # local search = polish of the final tour
+ALGOS = ("improved-aco", "aco", "pso", "pso-rk", "ga", "gwo")
+POLISHED = ("pso", "pso-rk", "ga", "gwo")  # local search = polish of the final tour
 #: The paper's Table 1 (cm) and Table 2 (s) averages at 100 targets.
-PAPER_TABLE = {"aco": (4487.35, 22.15), "pso": (8230.32, 29.38), "ga": (3015.58, 40.18),
+PAPER_TABLE = {"aco": (4487.35, 22.15), "pso": (8230.32, 29.38), "pso-rk": (8230.32, 29.38), "ga": (3015.58, 40.18),
                "gwo": (4348.72, 51.62), "improved-aco": (2057.87, 14.27)}
 
 
@@ -82,10 +82,12 @@ def tours_per_iteration() -> dict:
     from .gwo import GWOParams
     from .improved_aco import ImprovedACOParams
     from .pso import PSOParams
+    from .spso import SPSOParams
 
     ia = ImprovedACOParams()
     return {"improved-aco": (ia.ants, ia.pso.particles * (ia.pso.iterations + 1)),
-            "aco": (ASParams().ants, 0), "pso": (PSOParams().particles, PSOParams().particles),
+            "aco": (ASParams().ants, 0), "pso": (SPSOParams().particles, SPSOParams().particles),
+            "pso-rk": (PSOParams().particles, PSOParams().particles),
             "ga": (GAParams().population, GAParams().population), "gwo": (GWOParams().wolves, GWOParams().wolves)}
 
 
@@ -253,7 +255,7 @@ def _plots(out_dir, rows, conv, conv_n):
     from matplotlib.figure import Figure
 
     sizes = sorted({r["n"] for r in rows})
-    colours = dict(zip(ALGOS, ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple")))
+    colours = dict(zip(ALGOS, ("tab:red", "tab:blue", "tab:green", "tab:olive", "tab:orange", "tab:purple")))
     for key, fname, ylabel, logy in (("length_m", "fig13_length.png", "mean tour length (m)", True),
                                      ("time_s", "fig14_time.png", "mean planning time (s)", True)):
         fig = Figure(figsize=(11, 4.5))

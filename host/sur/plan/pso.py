@@ -9,7 +9,9 @@ weights of its two attraction terms only where the paper's own value is asked fo
 (``PSOParams.paper()``); the baseline uses Clerc & Kennedy's constriction values
 (w = 0.7298, c1 = c2 = 1.49618), which work better on this problem.
 
-The same routine trains the improved ACO's initial pheromone (eq. 17 there).
+The same routine trains the improved ACO's initial pheromone (eq. 17 there). As a tour
+builder it is ``pso-rk`` (library and benchmark); ``sur plan --algo pso`` is the
+set-based PSO of spso.py, which builds far better tours.
 """
 
 from __future__ import annotations
