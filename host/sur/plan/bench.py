@@ -291,7 +291,7 @@ def _plots(out_dir, rows, conv, conv_n):
             ax.axhline(ref, color="k", ls="--", label="LKH optimum")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("tours built (iterations x population; improved ACO after its PSO training)")
+        ax.set_xlabel("tours built (improved ACO: after its 1020 PSO-training tours)")
         ax.set_ylabel("best tour length so far (m)")
         ax.set_title(f"{conv_n} targets, {'with' if ls else 'without'} local search", fontsize=10)
         ax.grid(True, alpha=0.3)
