@@ -50,9 +50,10 @@ class Problem:
     _nn: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
+        from scipy.spatial.distance import cdist
+
         self.points = np.ascontiguousarray(self.points, dtype=float)
-        diff = self.points[:, None, :] - self.points[None, :, :]
-        self.d = np.ascontiguousarray(np.sqrt((diff * diff).sum(axis=2)))
+        self.d = np.ascontiguousarray(cdist(self.points, self.points))
 
     @classmethod
     def from_targets(cls, targets, start=(0.0, 0.0, 0.0)) -> "Problem":
