@@ -21,7 +21,10 @@ incomplete or self-contradictory, the reading used here is stated with each chan
    carries little information yet), later more the learnt trails. (Measured on 16
    tuning instances of 100 targets, not the benchmark's: beta falling to 2 leaves the
    colony 5.0 % above the optimum, 6 -> 4 3.0 %, a fixed 5 3.6 %; a return to alpha0,
-   beta0 on stagnation did not help and is not used.)
+   beta0 on stagnation did not help and is not used. On the benchmark's 20 headline
+   instances, though, a fixed alpha 1, beta 5 does better than this schedule, 2.9 %
+   against 3.6 %: the dynamic exponents are kept because the paper has them, not
+   because they were shown to help; see docs/planners.md.)
 4. **PSO-trained initial pheromone (eq. 17).** Before the colony starts, a random-key
    particle swarm (pso.py; eq. 17 with its random factors, fitness 1/distance, eq. 16)
    searches the tour space; its best tour is deposited on the uniform initial pheromone
