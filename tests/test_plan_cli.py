@@ -157,3 +157,13 @@ def test_exact_refuses_more_than_twelve_targets(capsys, tmp_path):
 def test_output_into_a_missing_folder_is_refused_before_planning(capsys, six, tmp_path):
     rc, out, err = _run(capsys, "plan", six, "-o", tmp_path / "no" / "m.wpl")
     assert rc == 2 and "does not exist" in err and out == ""
+
+
+def test_an_unwritable_plot_leaves_no_mission_either(capsys, six, tmp_path):
+    mission = tmp_path / "m.wpl"
+    blocked = tmp_path / "tour.png"
+    blocked.mkdir()  # a folder where the plot should go: the rename fails
+    rc, out, err = _run(capsys, "plan", six, "-o", mission, "--plot", blocked)
+    assert rc == 1 and "it is a folder" in err
+    assert not mission.exists() and blocked.is_dir()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".sur-plan-")] == []

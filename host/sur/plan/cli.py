@@ -4,7 +4,7 @@
 parsed arguments, returns the exit code and raises :class:`sur.errors.SurError` for every
 expected failure (``sur.cli.main`` prints it as ``sur: message``). Nothing is written
 when any step fails: the plan, the mission and the plot are all made before the first
-file is written, and each file is written atomically.
+file is written, and the files are staged beside their targets and renamed together.
 """
 
 from __future__ import annotations
@@ -86,18 +86,36 @@ def _plot_png(problem: Problem, result, title: str) -> bytes:
     return buf.getvalue()
 
 
-def _write_bytes_atomic(path: str, data: bytes) -> None:
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".plot-", dir=d)
+def _write_all_or_nothing(files: list[tuple[str, bytes]]) -> None:
+    """Write every (path, data): each into a temporary file beside it first, then rename
+    them all into place, so that a failure leaves none of them written."""
+    for path, _ in files:
+        if os.path.isdir(path):
+            raise SurError(f"cannot write {path}: it is a folder")
+    staged, placed = [], []
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
+        for path, data in files:
+            d = os.path.dirname(os.path.abspath(path))
+            fd, tmp = tempfile.mkstemp(prefix=".sur-plan-", dir=d)
+            staged.append((tmp, path))
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+        for tmp, path in staged:
+            existed = os.path.exists(path)
+            os.replace(tmp, path)
+            placed.append((path, existed))
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        for tmp, _ in staged:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        for path, existed in placed:  # a later rename failed: take back the new files
+            if not existed:
+                try:
+                    os.unlink(path)
+                except OSError:
+                    pass
         raise
 
 
@@ -135,12 +153,14 @@ def cmd_plan(args) -> int:
     if args.plot:
         png = _plot_png(problem, result, f"{args.algo}{'' if args.local_search else ' (no local search)'}, "
                                          f"seed {args.seed}: {result.length_m:.4f} m, {n} targets")
+    files = []
+    if args.output:
+        pts = [tuple(problem.points[i]) for i in result.tour[1:]] + [tuple(problem.points[0])]
+        files.append((args.output, wpl.dumps(wpl.waypoints(pts)).encode("utf-8")))
+    if png is not None:
+        files.append((args.plot, png))
     try:
-        if args.output:
-            pts = [tuple(problem.points[i]) for i in result.tour[1:]] + [tuple(problem.points[0])]
-            wpl.write(args.output, wpl.waypoints(pts))
-        if png is not None:
-            _write_bytes_atomic(args.plot, png)
+        _write_all_or_nothing(files)
     except OSError as e:
         raise SurError(f"cannot write {e.filename or ''}: {e.strerror or e}") from None
 
