@@ -76,6 +76,11 @@ native: $(SETUP_STAMP) $(MAVGEN_C)
 native-asan: $(SETUP_STAMP) $(MAVGEN_C)
 	$(PY) -m hil.native_build --variant asan
 
+# ---------------------------------------------------------------- planner hot loops (cffi)
+.PHONY: planner
+planner: $(SETUP_STAMP)
+	$(PY) -m sur.plan.build_ext
+
 # ---------------------------------------------------------------- simavr runner (cffi)
 .PHONY: avrsim
 avrsim: $(SETUP_STAMP)
@@ -86,7 +91,7 @@ ASAN_LIB = $(shell gcc -print-file-name=libasan.so)
 UBSAN_LIB = $(shell gcc -print-file-name=libubsan.so)
 
 .PHONY: test
-test: setup firmware native native-asan avrsim
+test: setup firmware native native-asan avrsim planner
 	$(PY) -m pytest -q
 	@echo "== native core under AddressSanitizer + UndefinedBehaviorSanitizer"
 	LD_PRELOAD="$(ASAN_LIB) $(UBSAN_LIB)" ASAN_OPTIONS=detect_leaks=0 \
@@ -94,11 +99,11 @@ test: setup firmware native native-asan avrsim
 	  $(PY) -m pytest -q -m native tests
 
 .PHONY: demo
-demo: setup firmware avrsim
+demo: setup firmware avrsim planner
 	$(PY) -m hil.demo --out $(BUILD)/demo
 
 .PHONY: bench
-bench: setup firmware native avrsim
+bench: setup firmware native avrsim planner
 	$(PY) -m bench.run --out $(BUILD)/bench
 
 .PHONY: flash
@@ -113,4 +118,4 @@ clean:
 help:
 	@echo "make demo    plan, upload and swim the paper's pool mission in the simulator"
 	@echo "make test    every test (sets itself up on a fresh Debian 12 machine)"
-	@echo "make setup | firmware | native | bench | flash PORT=/dev/ttyACM0 | clean"
+	@echo "make setup | firmware | native | planner | bench | flash PORT=/dev/ttyACM0 | clean"

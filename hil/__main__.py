@@ -8,13 +8,13 @@ Handlers raise CommandError (or a library error) with a message; main() prints
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
+
+from sur.fileio import write_atomic
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_ELF = REPO_ROOT / "build" / "avr" / "sur.elf"
@@ -25,24 +25,8 @@ class CommandError(Exception):
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, data)
 
 
 # ------------------------------------------------------------------ avr

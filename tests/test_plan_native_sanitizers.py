@@ -2,11 +2,9 @@
 instances (5-124 nodes) through construction, 2-opt/Or-opt and the S-PSO position update,
 every tour checked to be a permutation."""
 
-import shutil
 import subprocess
 from pathlib import Path
 
-import pytest
 
 import sur.plan
 
@@ -46,7 +44,6 @@ int main(void){
 """
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 def test_c_hot_loops_are_clean_under_asan_and_ubsan(tmp_path):
     src = Path(sur.plan.__file__).parent
     (tmp_path / "harness.c").write_text(HARNESS)
@@ -55,8 +52,6 @@ def test_c_hot_loops_are_clean_under_asan_and_ubsan(tmp_path):
                             "-fno-sanitize-recover=all", "-Wall", "-Wextra", "-Werror", f"-I{src}",
                             str(tmp_path / "harness.c"), str(src / "_tsp.c"), "-lm", "-o", str(exe)],
                            capture_output=True, text=True)
-    if build.returncode != 0 and "asan" in build.stderr.lower():
-        pytest.skip("no sanitizer runtime: " + build.stderr[-200:])
     assert build.returncode == 0, build.stderr
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120,
                          env={"ASAN_OPTIONS": "detect_leaks=0", "PATH": "/usr/bin:/bin"})

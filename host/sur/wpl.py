@@ -12,11 +12,10 @@ home item: the start point is the origin of W).
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 
 from .errors import InputFileError
+from .fileio import write_atomic
 
 HEADER = "QGC WPL 110"
 MAV_FRAME_LOCAL_NED = 1
@@ -122,16 +121,4 @@ def read(path) -> list[MissionItem]:
 
 def write(path, items: list[MissionItem]) -> None:
     """Write atomically: a temporary file in the same folder, then a rename."""
-    text = dumps(items)
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".wpl-", dir=d)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    write_atomic(path, dumps(items).encode("utf-8"))

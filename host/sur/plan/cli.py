@@ -13,18 +13,14 @@ import io
 import json
 import os
 import sys
-import tempfile
 
 import numpy as np
 from ..errors import SurError, UsageError
 from . import ALGORITHMS, plan
 from .problem import Problem, parse_point, read_targets
 
-try:  # the firmware's mission store, when the foundation defines it
-    from ..limits import MISSION_CAPACITY  # type: ignore[attr-defined]
-except ImportError:
-    #: Mission items the firmware holds: the targets in visiting order, then the start.
-    MISSION_CAPACITY = 128
+from ..fileio import write_all_or_nothing
+from ..limits import MISSION_CAPACITY  # the targets in visiting order, then the start
 
 
 def register(subparsers) -> None:
@@ -86,39 +82,6 @@ def _plot_png(problem: Problem, result, title: str) -> bytes:
     return buf.getvalue()
 
 
-def _write_all_or_nothing(files: list[tuple[str, bytes]]) -> None:
-    """Write every (path, data): each into a temporary file beside it first, then rename
-    them all into place, so that a failure leaves none of them written."""
-    for path, _ in files:
-        if os.path.isdir(path):
-            raise SurError(f"cannot write {path}: it is a folder")
-    staged, placed = [], []
-    try:
-        for path, data in files:
-            d = os.path.dirname(os.path.abspath(path))
-            fd, tmp = tempfile.mkstemp(prefix=".sur-plan-", dir=d)
-            staged.append((tmp, path))
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-        for tmp, path in staged:
-            existed = os.path.exists(path)
-            os.replace(tmp, path)
-            placed.append((path, existed))
-    except BaseException:
-        for tmp, _ in staged:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-        for path, existed in placed:  # a later rename failed: take back the new files
-            if not existed:
-                try:
-                    os.unlink(path)
-                except OSError:
-                    pass
-        raise
-
-
 def _check_writable(path: str, what: str) -> None:
     d = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(d):
@@ -160,7 +123,7 @@ def cmd_plan(args) -> int:
     if png is not None:
         files.append((args.plot, png))
     try:
-        _write_all_or_nothing(files)
+        write_all_or_nothing(files)
     except OSError as e:
         raise SurError(f"cannot write {e.filename or ''}: {e.strerror or e}") from None
 

@@ -1,0 +1,61 @@
+"""Files written all or nothing: a temporary file beside the target, then a rename."""
+
+from __future__ import annotations
+
+import errno
+import os
+import tempfile
+
+
+def _stage(path: str, data: bytes) -> str:
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=d)
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # as open() would create it, not mkstemp's 0600
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return tmp
+
+
+def write_all_or_nothing(files: list[tuple[str, bytes]]) -> None:
+    """Writes every (path, data): each into a temporary file beside it first, then renames
+    them all into place, so that a failure leaves none of them written (new files are
+    taken back if a later rename fails)."""
+    for path, _ in files:
+        if os.path.isdir(path):
+            raise IsADirectoryError(errno.EISDIR, "it is a folder", str(path))
+    staged, placed = [], []
+    try:
+        for path, data in files:
+            staged.append((_stage(str(path), data), str(path)))
+        for tmp, path in staged:
+            existed = os.path.exists(path)
+            os.replace(tmp, path)
+            placed.append((path, existed))
+    except BaseException:
+        for tmp, _ in staged:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        for path, existed in placed:
+            if not existed:
+                try:
+                    os.unlink(path)
+                except OSError:
+                    pass
+        raise
+
+
+def write_atomic(path, data: bytes) -> None:
+    write_all_or_nothing([(str(path), data)])
