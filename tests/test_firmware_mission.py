@@ -140,6 +140,21 @@ def test_silent_gcs_gets_five_retries_then_cancelled(robot):
     assert all(1.49 <= g <= 1.56 for g in gaps), gaps  # MISSION_TIMEOUT_MS 1500 at 50 Hz polling
 
 
+def test_gcs_cancel_ends_the_upload_without_committing(robot):
+    gcs = SimGcs(robot)
+    before = grid_items(3, seed=12)
+    assert gcs.upload(before) == mavlink.MAV_MISSION_ACCEPTED
+    gcs.drain()
+    gcs.send(mavlink.MAVLink_mission_count_message(1, 1, 5, 0))
+    assert gcs.recv("MISSION_REQUEST_INT").seq == 0
+    gcs.send(item_int(0, (1.0, 1.0, 0.1)))
+    assert gcs.recv("MISSION_REQUEST_INT").seq == 1
+    gcs.send(mavlink.MAVLink_mission_ack_message(1, 1, mavlink.MAV_MISSION_OPERATION_CANCELLED, 0))
+    gcs.run(4.0)  # longer than two request timeouts: a live upload would have re-requested
+    assert [m for m in gcs.inbox if m.get_type() in ("MISSION_REQUEST_INT", "MISSION_ACK")] == []
+    assert gcs.download() == expect(before)
+
+
 def test_random_burst_does_not_stop_the_firmware(robot):
     gcs = SimGcs(robot)
     items = grid_items(4, seed=8)

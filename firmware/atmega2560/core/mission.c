@@ -258,6 +258,19 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
         send_item(m, l, msg, r.seq, msg->msgid == MAVLINK_MSG_ID_MISSION_REQUEST_INT);
         return;
     }
+    case MAVLINK_MSG_ID_MISSION_ACK: {
+        /* A peer cancels its upload with MAV_MISSION_OPERATION_CANCELLED (any ACK but
+         * ACCEPTED mid-upload ends it): stop requesting, commit nothing. */
+        mavlink_mission_ack_t k;
+        mavlink_msg_mission_ack_decode(msg, &k);
+        if (link_for_us(k.target_system, k.target_component) && k.mission_type == MAV_MISSION_TYPE_MISSION
+            && msg->sysid == m->peer_sys && k.type != MAV_MISSION_ACCEPTED
+            && m->state != MIS_IDLE && m->state != MIS_LANDING) {
+            mstore_abort(&m->store);
+            m->state = MIS_IDLE;
+        }
+        return;
+    }
     case MAVLINK_MSG_ID_MISSION_SET_CURRENT: {
         mavlink_mission_set_current_t s;
         mavlink_msg_mission_set_current_decode(msg, &s);

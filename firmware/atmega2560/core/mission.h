@@ -9,6 +9,7 @@
  * Download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT (or MISSION_REQUEST)
  * -> MISSION_ITEM_INT (or MISSION_ITEM), served at any time from the committed mission.
  * Clear: MISSION_CLEAR_ALL -> commit of an empty mission -> MISSION_ACK.
+ * A MISSION_ACK other than ACCEPTED from the peer mid-upload cancels it (nothing committed).
  * Only MAV_MISSION_TYPE_MISSION is stored; fence and rally lists are empty and not writable.
  */
 #ifndef SUR_MISSION_H
