@@ -19,6 +19,7 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <poll.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -502,6 +503,29 @@ static void pace_anchor(struct avrs *s, double pace)
     s->anchor_cycle = s->avr->cycle;
 }
 
+/* Sleeps up to d seconds, less when a pty has input: a person's ground station then gets
+ * its answer at once, not after the pacing sleep (which would add up to PACE_SLEEP_MAX_S
+ * to every request/response round trip). */
+static void pace_sleep(struct avrs *s, double d)
+{
+    struct pollfd fds[AVRS_UARTS];
+    int n = 0;
+    for (int i = 0; i < AVRS_UARTS; i++) {
+        if (s->uart[i].pty_master >= 0) {
+            fds[n].fd = s->uart[i].pty_master;
+            fds[n].events = POLLIN;
+            fds[n].revents = 0;
+            n++;
+        }
+    }
+    int ms = (int)(d * 1000.0);
+    if (n == 0 || ms < 1) {
+        sleep_s(d);
+        return;
+    }
+    (void)poll(fds, (nfds_t)n, ms);
+}
+
 static void pace_wait(struct avrs *s)
 {
     if (s->pace <= 0)
@@ -510,7 +534,7 @@ static void pace_wait(struct avrs *s)
     double ahead = s->anchor_wall + sim / s->pace - now_s();
     if (ahead > PACE_AHEAD_S) {
         pthread_mutex_unlock(&s->core);   /* external calls may run meanwhile */
-        sleep_s(ahead < PACE_SLEEP_MAX_S ? ahead : PACE_SLEEP_MAX_S);
+        pace_sleep(s, ahead < PACE_SLEEP_MAX_S ? ahead : PACE_SLEEP_MAX_S);
         pthread_mutex_lock(&s->core);
     } else if (ahead < -PACE_BEHIND_S) {
         pace_anchor(s, s->pace);          /* host too slow: do not burst to catch up */
