@@ -49,3 +49,10 @@ def native_robot():
     r = _powered("native")
     yield r
     r.close()
+
+
+@pytest.fixture
+def avr_robot():
+    r = _powered("avr")
+    yield r
+    r.close()

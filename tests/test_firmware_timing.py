@@ -1,0 +1,63 @@
+"""CPU cost of the real image, in simavr cycles (deterministic, so asserted)."""
+
+from __future__ import annotations
+
+import pytest
+
+from hil.simgcs import SimGcs
+
+pytestmark = pytest.mark.avr
+
+F_CPU = 16_000_000
+STEP_BUDGET = F_CPU // 50  # one 50 Hz period
+
+
+def step_cycles(sim, seconds):
+    """Cycles between the GPIOR0 markers 1 and 2 around each app_tick."""
+    sim.markers()
+    sim.run_seconds(seconds)
+    out, start = [], None
+    for cycle, value in sim.markers():
+        if value == 1:
+            start = cycle
+        elif value == 2 and start is not None:
+            out.append(cycle - start)
+    return out
+
+
+def test_tick_runs_at_50_hz_exactly(avr_robot):
+    avr_robot.run_seconds(0.5)
+    avr_robot.markers()
+    avr_robot.run_seconds(1.0)
+    starts = [c for c, v in avr_robot.markers() if v == 1]
+    assert len(starts) == 50
+    gaps = [b - a for a, b in zip(starts, starts[1:])]
+    # Timer1 matches every 320000 cycles exactly; the loop starts the step a few tens of
+    # cycles after the match, depending on what it was doing (asleep, in an ISR).
+    assert all(abs(g - STEP_BUDGET) <= 64 for g in gaps), (min(gaps), max(gaps))
+    assert abs((starts[-1] - starts[0]) - 49 * STEP_BUDGET) <= 64
+
+
+def test_idle_step_costs_under_one_percent_of_its_period(avr_robot):
+    avr_robot.run_seconds(1.0)
+    steps = step_cycles(avr_robot, 2.0)
+    assert len(steps) == 100
+    steps.sort()
+    assert steps[len(steps) // 2] <= 1500           # measured 729 cycles (45.6 us)
+    assert steps[-1] <= 20_000                      # the 1 Hz status step: measured 8195
+
+
+def test_a_100_item_upload_keeps_the_loop_far_from_its_budget(avr_robot):
+    gcs = SimGcs(avr_robot)
+    avr_robot.markers()
+    gcs.upload([(1.0, 1.0, 0.3)] * 100)
+    starts, worst, s = [], 0, None
+    for cycle, value in avr_robot.markers():
+        if value == 1:
+            s = cycle
+            starts.append(cycle)
+        elif value == 2 and s is not None:
+            worst = max(worst, cycle - s)
+    assert worst <= 20_000
+    gaps = [b - a for a, b in zip(starts, starts[1:])]
+    assert max(gaps) <= STEP_BUDGET + 5000  # no tick delayed by message handling
