@@ -3,7 +3,7 @@
     sur upload MISSION --port URL [--baud 115200] [--timeout S] [--retries N]
     sur download --port URL -o MISSION
     sur clear --port URL
-    sur plan ... / sur bench ...      (from sur.plan.cli, when present)
+    sur plan ... / sur bench planners ...      (from sur.plan.cli)
 
 URL is anything pyserial's ``serial_for_url`` opens: /dev/ttyUSB0, /dev/pts/N, socket://host:port.
 Every expected failure is a :class:`~sur.errors.SurError`, caught once in :func:`main`, printed
@@ -20,6 +20,7 @@ import sys
 from . import mission, wpl
 from .errors import InputFileError, SurError, UsageError
 from .link import DEFAULT_BAUD, Link
+from .plan import cli as plan_cli
 
 PROG = "sur"
 
@@ -176,21 +177,8 @@ def build_parser(session: Session) -> argparse.ArgumentParser:
         sp = sub.add_parser(name, help=help_, description=help_)
         factory(sp)
         sp.set_defaults(func=functools.partial(handler, session=session))
-    plan_cli = _plan_cli()
-    if plan_cli is not None:
-        plan_cli.register(sub)
+    plan_cli.register(sub)
     return p
-
-
-def _plan_cli():
-    """sur.plan.cli when it exists; an ImportError from inside it is a real bug and propagates."""
-    try:
-        from .plan import cli as plan_cli
-    except ImportError as e:
-        if e.name in (f"{__package__}.plan", f"{__package__}.plan.cli"):
-            return None
-        raise
-    return plan_cli
 
 
 def main(argv=None) -> int:
