@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import random
 import statistics
 import subprocess
 import sys
 from pathlib import Path
 
-from hil.simgcs import SimGcs, mavlink
+from hil.avr import marker_spans
+from hil.simgcs import SimGcs, mavlink, pool_points
 
 REPO = Path(__file__).resolve().parent.parent
 ELF = REPO / "build" / "avr" / "sur.elf"
@@ -31,14 +31,11 @@ SLOT_OVERHEAD = 1 + 8       # invalidation byte + header
 PAINT = 0xC5
 
 
-class CountingGcs(SimGcs):
-    """SimGcs that counts the bytes on the host wire, both ways, and when each item was
-    requested."""
+class TimedGcs(SimGcs):
+    """SimGcs that notes when each item was requested."""
 
     def __init__(self, robot):
         super().__init__(robot, step_s=0.0005)
-        self.bytes_up = 0
-        self.bytes_down = 0
         self.requests: list[tuple[float, int]] = []
 
     def recv(self, types, timeout_s: float = 2.0, pred=None):
@@ -47,25 +44,10 @@ class CountingGcs(SimGcs):
             self.requests.append((self.robot.time_s, m.seq))
         return m
 
-    def send(self, msg):
-        data = msg.pack(self.tx)
-        self.bytes_up += len(data)
-        self.robot.feed(0, data)
-
-    def _pump(self):
-        data = self.robot.take(0)
-        self.bytes_down += len(data)
-        if data:
-            for m in self.rx.parse_buffer(data) or []:
-                if m.get_type() != "BAD_DATA":
-                    self.inbox.append(m)
-
 
 def upload_figures(robot, n: int = 100) -> dict:
-    rng = random.Random(100)
-    items = [(rng.randrange(0, 30001) / 1e4, rng.randrange(0, 20001) / 1e4, rng.randrange(0, 6001) / 1e4)
-             for _ in range(n)]
-    gcs = CountingGcs(robot)
+    items = pool_points(n, seed=100)
+    gcs = TimedGcs(robot)
     gcs.run(1.1)  # boot, first heartbeats
     gcs.drain()
     up0, down0, t0 = gcs.bytes_up, gcs.bytes_down, robot.time_s
@@ -81,8 +63,7 @@ def upload_figures(robot, n: int = 100) -> dict:
     floor = max(wire_s, ee_s)
     back = gcs.download()
     assert len(back) == n
-    gcs.requests_rel = [(tr - t0, seq) for tr, seq in gcs.requests]
-    return {"requests": gcs.requests_rel, "items": n, "upload_s": t, "wire_bytes_total": wire_bytes, "wire_bytes_up": protocol_up,
+    return {"requests": [(tr - t0, seq) for tr, seq in gcs.requests], "items": n, "upload_s": t, "wire_bytes_total": wire_bytes, "wire_bytes_up": protocol_up,
             "wire_floor_s": wire_s, "eeprom_bytes": ee_bytes, "eeprom_floor_s": ee_s, "floor_s": floor,
             "ratio_to_floor": t / floor}
 
@@ -90,15 +71,7 @@ def upload_figures(robot, n: int = 100) -> dict:
 def step_figures(sim, seconds: float = 3.0) -> dict:
     sim.markers()
     sim.run_seconds(seconds)
-    marks = sim.markers()
-    steps = []
-    start = None
-    for cycle, value in marks:
-        if value == 1:
-            start = cycle
-        elif value == 2 and start is not None:
-            steps.append(cycle - start)
-            start = None
+    steps = [d for _, d in marker_spans(sim.markers())]
     steps_sorted = sorted(steps)
     return {"steps": len(steps), "idle_step_cycles": statistics.median(steps_sorted),
             "min_step_cycles": steps_sorted[0], "max_step_cycles": steps_sorted[-1],

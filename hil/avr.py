@@ -17,14 +17,13 @@ import shutil
 import struct
 import subprocess
 import threading
-import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 from hil import avr_build
 
-__all__ = ["AvrSim", "AvrError", "AvrHalted", "Symbol"]
+__all__ = ["AvrSim", "AvrError", "AvrHalted", "Symbol", "marker_spans"]
 
 # simavr cpu states (sim_avr.h)
 _STATES = {0: "limbo", 1: "stopped", 2: "running", 3: "sleeping", 4: "step",
@@ -435,6 +434,19 @@ def _section_addresses(elf_path) -> dict[str, int]:
         return out
     except (OSError, struct.error, IndexError, ValueError):
         return {}
+
+
+def marker_spans(markers: list[tuple[int, int]], start: int = 1, end: int = 2) -> list[tuple[int, int]]:
+    """(start cycle, cycles) of each span from a GPIOR0 write of `start` to the next write of
+    `end` (the robot image writes 1 before and 2 after each 50 Hz core step)."""
+    spans, t0 = [], None
+    for cycle, value in markers:
+        if value == start:
+            t0 = cycle
+        elif value == end and t0 is not None:
+            spans.append((t0, cycle - t0))
+            t0 = None
+    return spans
 
 
 def read_symbols(elf_path) -> dict[str, Symbol]:

@@ -9,6 +9,8 @@ person would, this one checks the firmware's side of the protocol message by mes
 
 from __future__ import annotations
 
+import random
+
 from sur import dialect
 
 mavlink = dialect.load()
@@ -23,16 +25,20 @@ class SimGcs:
         self.rx.robust_parsing = True
         self.step_s = step_s
         self.inbox: list = []
+        self.bytes_up = 0    # bytes put on the robot's USART0
+        self.bytes_down = 0  # bytes taken from it
 
     # ---- bytes and messages
     def send(self, msg) -> None:
-        self.robot.feed(0, msg.pack(self.tx))
+        self.send_raw(msg.pack(self.tx))
 
     def send_raw(self, data: bytes) -> None:
+        self.bytes_up += len(data)
         self.robot.feed(0, data)
 
     def _pump(self) -> None:
         data = self.robot.take(0)
+        self.bytes_down += len(data)
         if data:
             for m in self.rx.parse_buffer(data) or []:
                 if m.get_type() != "BAD_DATA":
@@ -91,6 +97,14 @@ class SimGcs:
             out.append(item_tuple(it))
         self.send(mavlink.MAVLink_mission_ack_message(1, 1, 0, 0))
         return out
+
+
+def pool_points(n: int, seed: int) -> list[tuple[float, float, float]]:
+    """n random (x, y, z) inside the paper's pool (the default work volume, 3.0 x 2.0 x 0.6 m)
+    at the wire's 0.1 mm resolution, so they come back from the robot identical."""
+    rng = random.Random(seed)
+    return [(rng.randrange(0, 30001) / 1e4, rng.randrange(0, 20001) / 1e4, rng.randrange(0, 6001) / 1e4)
+            for _ in range(n)]
 
 
 def item_int(seq: int, item) -> object:

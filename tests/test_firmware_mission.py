@@ -9,18 +9,13 @@ import struct
 
 import pytest
 
-from hil.simgcs import SimGcs, item_int, mavlink
+from hil.simgcs import SimGcs, item_int, mavlink, pool_points
 
 CAPACITY = 128
 # The paper's pool, the default work volume: x 0..3.0, y 0..2.0, z 0..0.6 m.
 POOL = dict(x=(0.0, 3.0), y=(0.0, 2.0), z=(0.0, 0.6))
 
 
-def grid_items(n: int, seed: int) -> list[tuple[float, float, float]]:
-    """n waypoints inside the pool at the wire's 0.1 mm resolution."""
-    rng = random.Random(seed)
-    return [(rng.randrange(0, 30001) / 1e4, rng.randrange(0, 20001) / 1e4, rng.randrange(0, 6001) / 1e4)
-            for _ in range(n)]
 
 
 def _f32(v: float) -> float:
@@ -36,14 +31,14 @@ def expect(items):
 
 def test_upload_then_download_is_item_for_item_identical(robot):
     gcs = SimGcs(robot)
-    items = grid_items(100, seed=1)
+    items = pool_points(100, seed=1)
     assert gcs.upload(items) == mavlink.MAV_MISSION_ACCEPTED
     assert gcs.download() == expect(items)
 
 
 def test_mission_survives_a_reset_with_eeprom_kept(robot):
     gcs = SimGcs(robot)
-    items = grid_items(40, seed=2)
+    items = pool_points(40, seed=2)
     assert gcs.upload(items) == mavlink.MAV_MISSION_ACCEPTED
     robot.reset()
     gcs.run(0.1)
@@ -52,7 +47,7 @@ def test_mission_survives_a_reset_with_eeprom_kept(robot):
 
 def test_full_capacity_fits_and_one_more_is_no_space(robot):
     gcs = SimGcs(robot)
-    items = grid_items(CAPACITY, seed=3)
+    items = pool_points(CAPACITY, seed=3)
     assert gcs.upload(items) == mavlink.MAV_MISSION_ACCEPTED
     gcs.drain()
     gcs.send(mavlink.MAVLink_mission_count_message(1, 1, CAPACITY + 1, 0))
@@ -81,9 +76,9 @@ BAD_ITEMS = [
 @pytest.mark.parametrize("what,fields,result", BAD_ITEMS, ids=[b[0] for b in BAD_ITEMS])
 def test_bad_item_gets_its_result_and_leaves_the_mission_unchanged(robot, what, fields, result):
     gcs = SimGcs(robot)
-    before = grid_items(5, seed=4)
+    before = pool_points(5, seed=4)
     assert gcs.upload(before) == mavlink.MAV_MISSION_ACCEPTED
-    good = [dict(x=round(x * 1e4), y=round(y * 1e4), z=z) for x, y, z in grid_items(6, seed=5)]
+    good = [dict(x=round(x * 1e4), y=round(y * 1e4), z=z) for x, y, z in pool_points(6, seed=5)]
     good[3].update(fields)  # item 3 of 6 is the bad one
     assert gcs.upload(good) == getattr(mavlink, result)
     assert gcs.download() == expect(before)
@@ -91,7 +86,7 @@ def test_bad_item_gets_its_result_and_leaves_the_mission_unchanged(robot, what, 
 
 def test_wrong_sequence_is_invalid_sequence_and_nothing_committed(robot):
     gcs = SimGcs(robot)
-    before = grid_items(3, seed=6)
+    before = pool_points(3, seed=6)
     assert gcs.upload(before) == mavlink.MAV_MISSION_ACCEPTED
     gcs.drain()
     gcs.send(mavlink.MAVLink_mission_count_message(1, 1, 4, 0))
@@ -114,7 +109,7 @@ def test_fence_upload_is_unsupported_and_fence_list_is_empty(robot):
 
 def test_clear_all_empties_the_mission(robot):
     gcs = SimGcs(robot)
-    assert gcs.upload(grid_items(7, seed=7)) == mavlink.MAV_MISSION_ACCEPTED
+    assert gcs.upload(pool_points(7, seed=7)) == mavlink.MAV_MISSION_ACCEPTED
     gcs.send(mavlink.MAVLink_mission_clear_all_message(1, 1, 0))
     assert gcs.recv("MISSION_ACK").type == mavlink.MAV_MISSION_ACCEPTED
     assert gcs.download() == []
@@ -142,7 +137,7 @@ def test_silent_gcs_gets_five_retries_then_cancelled(robot):
 
 def test_gcs_cancel_ends_the_upload_without_committing(robot):
     gcs = SimGcs(robot)
-    before = grid_items(3, seed=12)
+    before = pool_points(3, seed=12)
     assert gcs.upload(before) == mavlink.MAV_MISSION_ACCEPTED
     gcs.drain()
     gcs.send(mavlink.MAVLink_mission_count_message(1, 1, 5, 0))
@@ -157,7 +152,7 @@ def test_gcs_cancel_ends_the_upload_without_committing(robot):
 
 def test_random_burst_does_not_stop_the_firmware(robot):
     gcs = SimGcs(robot)
-    items = grid_items(4, seed=8)
+    items = pool_points(4, seed=8)
     assert gcs.upload(items) == mavlink.MAV_MISSION_ACCEPTED
     rng = random.Random(9)
     junk = bytes(rng.randrange(256) for _ in range(3000))
@@ -188,7 +183,7 @@ def _upload_with_reset_at(robot, gcs, items, cut_s):
 
 def test_reset_in_the_middle_of_an_upload_leaves_the_previous_mission_whole(robot):
     gcs = SimGcs(robot)
-    old, new = grid_items(20, seed=10), grid_items(20, seed=11)
+    old, new = pool_points(20, seed=10), pool_points(20, seed=11)
     # How long the upload takes to its ACK (EEPROM-bound: 20 x 14 bytes at 3.4 ms + header).
     t0 = robot.time_s
     assert gcs.upload(new) == mavlink.MAV_MISSION_ACCEPTED

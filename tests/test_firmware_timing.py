@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from hil.avr import marker_spans
 from hil.simgcs import SimGcs
 
 pytestmark = pytest.mark.avr
@@ -16,13 +17,7 @@ def step_cycles(sim, seconds):
     """Cycles between the GPIOR0 markers 1 and 2 around each app_tick."""
     sim.markers()
     sim.run_seconds(seconds)
-    out, start = [], None
-    for cycle, value in sim.markers():
-        if value == 1:
-            start = cycle
-        elif value == 2 and start is not None:
-            out.append(cycle - start)
-    return out
+    return [d for _, d in marker_spans(sim.markers())]
 
 
 def test_tick_runs_at_50_hz_exactly(avr_robot):
@@ -51,13 +46,8 @@ def test_a_100_item_upload_keeps_the_loop_far_from_its_budget(avr_robot):
     gcs = SimGcs(avr_robot)
     avr_robot.markers()
     gcs.upload([(1.0, 1.0, 0.3)] * 100)
-    starts, worst, s = [], 0, None
-    for cycle, value in avr_robot.markers():
-        if value == 1:
-            s = cycle
-            starts.append(cycle)
-        elif value == 2 and s is not None:
-            worst = max(worst, cycle - s)
-    assert worst <= 20_000
+    spans = marker_spans(avr_robot.markers())
+    starts = [t for t, _ in spans]
+    assert max(d for _, d in spans) <= 20_000
     gaps = [b - a for a, b in zip(starts, starts[1:])]
     assert max(gaps) <= STEP_BUDGET + 5000  # no tick delayed by message handling

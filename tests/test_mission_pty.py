@@ -4,22 +4,20 @@ the way MAVProxy talks) on the other end. Both the native build and the real AVR
 
 from __future__ import annotations
 
-import random
 import subprocess
 import sys
 import time
 
 import pytest
 
+from hil.simgcs import pool_points
 from sur import wpl
 
 SUR = [sys.executable, "-m", "sur"]
 
 
 def pool_items(n: int, seed: int) -> list[wpl.MissionItem]:
-    rng = random.Random(seed)
-    return wpl.waypoints([(rng.randrange(0, 30001) / 1e4, rng.randrange(0, 20001) / 1e4,
-                           rng.randrange(0, 6001) / 1e4) for _ in range(n)])
+    return wpl.waypoints(pool_points(n, seed))
 
 
 @pytest.fixture

@@ -6,6 +6,19 @@ import errno
 import os
 import tempfile
 
+from .errors import InputFileError
+
+
+def read_text(path) -> str:
+    """A UTF-8 text file (a spreadsheet's BOM dropped); InputFileError naming the file."""
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as f:
+            return f.read()
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputFileError(f"{path}: cannot read: {e}") from None
+
 
 def _stage(path: str, data: bytes) -> str:
     d = os.path.dirname(os.path.abspath(path))

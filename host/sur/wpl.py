@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import InputFileError
-from .fileio import write_atomic
+from .fileio import read_text, write_atomic
 
 HEADER = "QGC WPL 110"
 MAV_FRAME_LOCAL_NED = 1
@@ -109,14 +109,7 @@ def loads(text: str, name: str = "<mission>") -> list[MissionItem]:
 
 
 def read(path) -> list[MissionItem]:
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputFileError(f"{path}: cannot read: {e}") from None
-    return loads(text, str(path))
+    return loads(read_text(path), str(path))
 
 
 def write(path, items: list[MissionItem]) -> None:

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputFileError, UsageError
+from ..fileio import read_text
 
 HEADER = ("x_m", "y_m", "z_m")
 #: The pool volume of the paper's simulations (250 x 150 x 30 cm), metres in W.
@@ -135,14 +136,7 @@ def parse_targets(text: str, name: str = "<targets>") -> np.ndarray:
 
 
 def read_targets(path) -> np.ndarray:
-    try:
-        with open(path, encoding="utf-8-sig", newline="") as f:  # -sig: a spreadsheet's BOM
-            text = f.read()
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputFileError(f"{path}: cannot read: {e}") from None
-    return parse_targets(text, str(path))
+    return parse_targets(read_text(path), str(path))
 
 
 def parse_point(text: str) -> tuple[float, float, float]:
