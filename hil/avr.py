@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hil import avr_build
+from hil.link.uart_line import UartLine
 
 __all__ = ["AvrSim", "AvrError", "AvrHalted", "Symbol", "marker_spans"]
 
@@ -69,6 +70,7 @@ class AvrSim:
         self._thread_error: BaseException | None = None
         self._symbols: dict[str, Symbol] | None = None
         self._ptys: dict[int, str] = {}
+        self._lines: dict[int, UartLine] = {}
         self._mod = avr_build.load()
         self._ffi, self._lib = self._mod.ffi, self._mod.lib
         self.elf_path = Path(elf_path)
@@ -260,10 +262,34 @@ class AvrSim:
             raise AvrError(f"no UART {i} (the ATmega2560 has USART0..3)")
         return i
 
+    # USARTn's UCSRnA and UBRRnL/H in data space (ATmega2560 register summary).
+    _UART_REGS = {0: (0xC0, 0xC4), 1: (0xC8, 0xCC), 2: (0xD0, 0xD4), 3: (0x130, 0x134)}
+
+    def uart_baud(self, i: int) -> float:
+        """The rate USART i runs at now, from its UBRR and U2X bits, baud."""
+        ucsra, ubrrl = self._UART_REGS[self._uart(i)]
+        a = self.read_ram(ucsra, 1)[0]
+        lo, hi = self.read_ram(ubrrl, 2)
+        ubrr = lo | ((hi & 0x0F) << 8)
+        return self.frequency / ((8 if a & 0x02 else 16) * (ubrr + 1))
+
+    def set_peer_baud(self, i: int, baud: float | None, seed: int = 0) -> None:
+        """The real rate of the device sending into USART i (None: the same as the robot's).
+        Bytes fed are then received as the USART's sampling of the sender's bits makes them
+        (hil.link.uart_line): garbled or lost when the rates disagree too much."""
+        if baud is None:
+            self._lines.pop(self._uart(i), None)
+        else:
+            self._lines[self._uart(i)] = UartLine(float(baud), self.uart_baud(i), seed=seed)
+
     def feed(self, i: int, data: bytes) -> None:
         """Queues bytes for USART i's receiver. They enter simavr's 63-byte FIFO
         as it drains, at the line rate; bytes wait while RXEN is off."""
         data = bytes(data)
+        line = self._lines.get(self._uart(i))
+        if line is not None:
+            line.rx_baud = self.uart_baud(i)
+            data = line.carry(data)
         if not data:
             return
         if self._lib.avrs_feed(self._core(), self._uart(i), data, len(data)) < 0:

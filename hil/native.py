@@ -24,6 +24,7 @@ import time
 import tty
 
 from hil import native_build
+from hil.link.uart_line import UartLine
 
 __all__ = ["NativeSim", "NativeError", "load_module"]
 
@@ -74,6 +75,7 @@ class NativeSim:
         self._ptys: dict[int, int] = {}      # uart -> master fd
         self._pty_names: dict[int, str] = {}
         self._slave_fds: list[int] = []
+        self._lines: dict[int, UartLine] = {}  # uart -> the wire from a sender at its own rate
         self._lib.native_power_on(1 if erase else 0)
         if eeprom is not None:
             self.eeprom_write(eeprom)
@@ -204,9 +206,44 @@ class NativeSim:
             raise NativeError(f"no UART {i} (the native port has USART0..2)")
         return i
 
+    def uart_baud(self, i: int) -> float:
+        """The rate USART i runs at now (from the firmware's divider), baud."""
+        with self._lock:
+            return float(self._lib.native_uart_baud(self._uart(i)))
+
+    def set_peer_baud(self, i: int, baud: float | None, seed: int = 0) -> None:
+        """The real rate of the device sending into USART i (None: the same as the robot's).
+        Bytes fed are then received as the USART's sampling of the sender's bits makes them
+        (hil.link.uart_line): garbled or lost when the rates disagree too much."""
+        with self._lock:
+            if baud is None:
+                self._lines.pop(self._uart(i), None)
+                self._lib.native_wire_baud(i, 0)
+            else:
+                self._lines[self._uart(i)] = UartLine(float(baud), self.uart_baud(i), seed=seed)
+                self._lib.native_wire_baud(i, int(round(baud)))
+
+    def set_millis(self, ms: int) -> None:
+        """Harness: the firmware's hal_millis() reads ms now (to test the 2^32 ms wrap)."""
+        with self._lock:
+            self._lib.native_set_millis(ms & 0xFFFFFFFF)
+
+    def eeprom_cut(self, after_bytes: int, tear: str = "none") -> None:
+        """Harness: the power fails while the EEPROM byte after_bytes bytes from now is
+        programmed; tear says what it holds then: 'none' (intact), 'erased' (0xFF), 'half'
+        (high nibble programmed, low nibble still erased). The firmware powers on again."""
+        modes = {"none": self._lib.NATIVE_TEAR_NONE, "erased": self._lib.NATIVE_TEAR_ERASED,
+                 "half": self._lib.NATIVE_TEAR_HALF}
+        with self._lock:
+            self._lib.native_eeprom_cut(int(after_bytes), modes[tear])
+
     def feed(self, i: int, data: bytes) -> None:
         data = bytes(data)
         with self._lock:
+            line = self._lines.get(self._uart(i))
+            if line is not None:
+                line.rx_baud = self.uart_baud(i)
+                data = line.carry(data)
             n = self._lib.native_feed(self._uart(i), data, len(data))
         if n != len(data):
             raise NativeError(f"UART{i} wire full: took {n} of {len(data)} bytes")

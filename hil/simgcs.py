@@ -10,6 +10,7 @@ person would, this one checks the firmware's side of the protocol message by mes
 from __future__ import annotations
 
 import random
+import struct
 
 from sur import dialect
 
@@ -17,8 +18,13 @@ mavlink = dialect.load()
 
 
 class SimGcs:
-    def __init__(self, robot, sysid: int = 255, compid: int = 190, step_s: float = 0.002):
+    def __init__(self, robot, sysid: int = 255, compid: int = 190, step_s: float = 0.002,
+                 shared_with: "SimGcs | None" = None):
+        """shared_with: another ground station on the same link (a second client of the same
+        serial line): both see everything the robot sends."""
         self.robot = robot
+        self._stations = shared_with._stations if shared_with is not None else []
+        self._stations.append(self)
         self.tx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.tx.robust_parsing = True
         self.rx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
@@ -42,7 +48,8 @@ class SimGcs:
         if data:
             for m in self.rx.parse_buffer(data) or []:
                 if m.get_type() != "BAD_DATA":
-                    self.inbox.append(m)
+                    for st in self._stations:
+                        st.inbox.append(m)
 
     def run(self, seconds: float) -> None:
         """Lets simulated time pass, collecting what the robot sends."""
@@ -105,6 +112,17 @@ def pool_points(n: int, seed: int) -> list[tuple[float, float, float]]:
     rng = random.Random(seed)
     return [(rng.randrange(0, 30001) / 1e4, rng.randrange(0, 20001) / 1e4, rng.randrange(0, 6001) / 1e4)
             for _ in range(n)]
+
+
+def _f32(v: float) -> float:
+    return struct.unpack("<f", struct.pack("<f", v))[0]
+
+
+def expect_items(items) -> list[tuple]:
+    """What a download returns for uploaded (x, y, z) items: x, y exact in 0.1 mm, z the
+    same float32 that went up, default params, autocontinue (see :func:`item_tuple`)."""
+    return [(i, 1, 16, 0.0, 0.0, 0.0, 0.0, round(x * 1e4), round(y * 1e4), _f32(z), 1)
+            for i, (x, y, z) in enumerate(items)]
 
 
 def item_int(seq: int, item) -> object:

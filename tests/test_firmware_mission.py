@@ -9,7 +9,7 @@ import struct
 
 import pytest
 
-from hil.simgcs import SimGcs, item_int, mavlink, pool_points
+from hil.simgcs import SimGcs, expect_items, item_int, mavlink, pool_points
 
 CAPACITY = 128
 # The paper's pool, the default work volume: x 0..3.0, y 0..2.0, z 0..0.6 m.
@@ -18,15 +18,7 @@ POOL = dict(x=(0.0, 3.0), y=(0.0, 2.0), z=(0.0, 0.6))
 
 
 
-def _f32(v: float) -> float:
-    return struct.unpack("<f", struct.pack("<f", v))[0]
-
-
-def expect(items):
-    """What a download must return for uploaded (x, y, z) items: x, y exact in 0.1 mm, z the
-    same float32 that went up, default params, autocontinue."""
-    return [(i, 1, 16, 0.0, 0.0, 0.0, 0.0, round(x * 1e4), round(y * 1e4), _f32(z), 1)
-            for i, (x, y, z) in enumerate(items)]
+expect = expect_items
 
 
 def test_upload_then_download_is_item_for_item_identical(robot):
@@ -84,17 +76,43 @@ def test_bad_item_gets_its_result_and_leaves_the_mission_unchanged(robot, what, 
     assert gcs.download() == expect(before)
 
 
-def test_wrong_sequence_is_invalid_sequence_and_nothing_committed(robot):
+def test_out_of_sequence_item_is_dropped_and_the_expected_one_requested_again(robot):
+    """mavlink.io: an unexpected sequence number is recoverable: the vehicle drops the item
+    and requests the one it expects again, at once (not after the item timeout)."""
     gcs = SimGcs(robot)
-    before = pool_points(3, seed=6)
+    items = pool_points(4, seed=6)
+    gcs.drain()
+    gcs.send(mavlink.MAVLink_mission_count_message(1, 1, 4, 0))
+    assert gcs.recv("MISSION_REQUEST_INT").seq == 0
+    t0 = robot.time_s
+    gcs.send(item_int(2, items[2]))  # skips 0 and 1
+    again = gcs.recv(("MISSION_REQUEST_INT", "MISSION_ACK"))
+    assert again.get_type() == "MISSION_REQUEST_INT" and again.seq == 0
+    assert robot.time_s - t0 < 0.05  # re-requested within a 50 Hz poll or two, not 0.25 s later
+    for seq in range(4):
+        if seq:
+            assert gcs.recv("MISSION_REQUEST_INT").seq == seq
+        gcs.send(item_int(seq, items[seq]))
+    assert gcs.recv("MISSION_ACK").type == mavlink.MAV_MISSION_ACCEPTED
+    assert gcs.download() == expect(items)
+
+
+def test_a_peer_stuck_on_the_wrong_item_ends_the_upload_and_nothing_is_committed(robot):
+    gcs = SimGcs(robot)
+    before = pool_points(3, seed=16)
     assert gcs.upload(before) == mavlink.MAV_MISSION_ACCEPTED
     gcs.drain()
     gcs.send(mavlink.MAVLink_mission_count_message(1, 1, 4, 0))
-    req = gcs.recv("MISSION_REQUEST_INT")
-    assert req.seq == 0
-    gcs.send(item_int(2, (1.0, 1.0, 0.2)))  # skips 0 and 1
-    ack = gcs.recv("MISSION_ACK")
-    assert ack.type == mavlink.MAV_MISSION_INVALID_SEQUENCE
+    reqs = 0
+    while True:
+        m = gcs.recv(("MISSION_REQUEST_INT", "MISSION_ACK"), timeout_s=2.0)
+        assert m is not None
+        if m.get_type() == "MISSION_ACK":
+            break
+        reqs += 1
+        gcs.send(item_int(3, (1.0, 1.0, 0.2)))  # always the wrong one
+    assert m.type == mavlink.MAV_MISSION_OPERATION_CANCELLED
+    assert reqs == 6  # the request and five re-requests
     assert gcs.download() == expect(before)
 
 
@@ -118,7 +136,7 @@ def test_clear_all_empties_the_mission(robot):
     assert gcs.download() == []
 
 
-def test_silent_gcs_gets_five_retries_then_cancelled(robot):
+def test_silent_gcs_gets_five_retries_250_ms_apart_then_cancelled(robot):
     gcs = SimGcs(robot)
     gcs.send(mavlink.MAVLink_mission_count_message(1, 1, 3, 0))
     t0 = robot.time_s
@@ -132,7 +150,9 @@ def test_silent_gcs_gets_five_retries_then_cancelled(robot):
     assert m.type == mavlink.MAV_MISSION_OPERATION_CANCELLED
     assert len(reqs) == 6  # the request and 5 retries
     gaps = [b - a for a, b in zip(reqs, reqs[1:])]
-    assert all(1.49 <= g <= 1.56 for g in gaps), gaps  # MISSION_TIMEOUT_MS 1500 at 50 Hz polling
+    # mavlink.io: the item timeout is 250 ms (the robot polls at 50 Hz, so up to 20 ms late).
+    assert all(0.249 <= g <= 0.272 for g in gaps), gaps
+    assert 1.49 <= robot.time_s - t0 <= 1.53  # cancelled at the 1500 ms transfer timeout
 
 
 def test_gcs_cancel_ends_the_upload_without_committing(robot):

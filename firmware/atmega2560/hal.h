@@ -22,6 +22,10 @@
 #define SUR_FLASH
 #endif
 
+/* A string literal kept in flash where SUR_FLASH is (messages such as STATUSTEXT texts do not
+ * belong in the 8 KB of RAM). A GCC statement expression; reads through the pointer are plain C. */
+#define SUR_FSTR(s) (__extension__({ static const SUR_FLASH char sur_fstr_[] = (s); &sur_fstr_[0]; }))
+
 /* Result codes: non-negative is success, negated codes from this enum are failures. */
 enum {
     HAL_OK = 0,
@@ -29,13 +33,27 @@ enum {
     HAL_EINVAL = 2,  /* argument out of range: nothing was done */
 };
 
-/* ---- UARTs (115200 8N1). Numbers are the ATmega2560 USART numbers. ---- */
+/* ---- UARTs (8N1). Numbers are the ATmega2560 USART numbers. ---- */
 enum {
     HAL_UART_HOST = 0,   /* USART0: host / ground station, MAVLink 2 */
     HAL_UART_CAMERA = 1, /* USART1: OpenMV camera, MAVLink 2 */
     HAL_UART_IMU = 2,    /* USART2: JY901 IMU, its 0x55 packets */
     HAL_UART_COUNT = 3,
 };
+
+/* Line rates at boot. The host link's 115200 is 2.1 % fast from 16 MHz, as is the Mega's
+ * USB bridge, clocked from the same crystal. The camera and the IMU send at exact rates, so
+ * their links run at rates 16 MHz makes within 1 %: 250000 exactly, 38400 (+0.16 %). */
+#define HAL_BAUD_HOST 115200UL
+#define HAL_BAUD_CAMERA 250000UL
+#define HAL_BAUD_IMU 38400UL
+
+/* Sets the nominal line rate of uart (2400..1000000); bytes in flight may be garbled.
+ * HAL_OK or -HAL_EINVAL. */
+int hal_uart_set_baud(uint8_t uart, uint32_t baud);
+
+/* The rate the USART really runs at (from its divider), baud. */
+uint32_t hal_uart_baud(uint8_t uart);
 
 /* Moves up to max received bytes into buf; returns how many (0 when none are waiting). */
 size_t hal_uart_read(uint8_t uart, uint8_t *buf, size_t max);
@@ -52,7 +70,8 @@ uint16_t hal_uart_rx_lost(uint8_t uart);
 
 /* ---- Time ---- */
 
-/* Milliseconds since boot; wraps after 49 days, compare with unsigned differences. */
+/* Milliseconds since boot; wraps after 2^32 ms (49.7 days) on every port: compare with
+ * unsigned differences. */
 uint32_t hal_millis(void);
 
 /* ---- EEPROM (4 KiB on the ATmega2560). ---- */

@@ -13,14 +13,39 @@ static void send(const link_t *l, const mavlink_message_t *msg)
     (void)link_send(l, msg);
 }
 
-/* STATUSTEXT copies all 50 text bytes: give it a full, NUL-padded buffer. */
-static void send_text(app_t *a, uint8_t severity, const char *text)
+/* STATUSTEXT copies all 50 text bytes: it gets a full, NUL-padded buffer, "prefix", then the
+ * decimal of v unless v is TEXT_NO_NUMBER, then "suffix" (cut at 50 characters). */
+#define TEXT_NO_NUMBER 0xFFFFFFFFUL
+static void send_text_parts(app_t *a, uint8_t severity, const SUR_FLASH char *prefix, uint32_t v,
+                            const SUR_FLASH char *suffix)
 {
     char buf[MAVLINK_MSG_STATUSTEXT_FIELD_TEXT_LEN] = {0};
-    strncpy(buf, text, sizeof buf);
+    size_t n = 0;
+    while (*prefix && n < sizeof buf) {
+        buf[n++] = *prefix++;
+    }
+    if (v != TEXT_NO_NUMBER) {
+        char digits[10];
+        uint8_t k = 0;
+        do {
+            digits[k++] = (char)('0' + v % 10u);
+            v /= 10u;
+        } while (v && k < sizeof digits);
+        while (k && n < sizeof buf) {
+            buf[n++] = digits[--k];
+        }
+    }
+    while (*suffix && n < sizeof buf) {
+        buf[n++] = *suffix++;
+    }
     mavlink_message_t msg;
     mavlink_msg_statustext_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, severity, buf, 0, 0);
     send(&a->host, &msg);
+}
+
+static void send_text(app_t *a, uint8_t severity, const SUR_FLASH char *text)
+{
+    send_text_parts(a, severity, text, TEXT_NO_NUMBER, SUR_FSTR(""));
 }
 
 static void send_heartbeat(app_t *a)
@@ -56,6 +81,7 @@ static void send_status(app_t *a)
     send(&a->host, &msg);
 }
 
+/* MISSION_CURRENT, the one place its state is worked out (periodic and in replies). */
 static void send_mission_current(app_t *a)
 {
     mavlink_message_t msg;
@@ -66,6 +92,45 @@ static void send_mission_current(app_t *a)
                   : a->mode == SUR_MODE_DONE ? MISSION_STATE_COMPLETE : MISSION_STATE_NOT_STARTED;
     mavlink_msg_mission_current_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, a->mission.current, n, state, 0);
     send(&a->host, &msg);
+}
+
+/* MISSION_SET_CURRENT and MAV_CMD_DO_SET_MISSION_CURRENT (mavlink.io mission protocol): a
+ * valid seq becomes the current item and MISSION_CURRENT answers; an invalid one is
+ * refused with a STATUSTEXT and the current item stays. */
+static bool set_current(app_t *a, uint16_t seq)
+{
+    uint16_t n = mstore_count(&a->mission.store);
+    if (seq >= n || mission_is_home(&a->mission, seq)) {
+        send_text_parts(a, MAV_SEVERITY_WARNING, SUR_FSTR("set current: no swimmable item "), seq, SUR_FSTR(""));
+        return false;
+    }
+    a->mission.current = seq;
+    send_mission_current(a);
+    return true;
+}
+
+/* Why a mission cannot start now, as a STATUSTEXT; true when it can. */
+static bool start_allowed(app_t *a)
+{
+    if (!a->armed) {
+        send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("start refused: not armed"));
+        return false;
+    }
+    if (mission_busy(&a->mission)) {
+        send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("start refused: a mission transfer is in progress"));
+        return false;
+    }
+    uint16_t n = mstore_count(&a->mission.store);
+    if (n == 0 || (n == 1 && mission_is_home(&a->mission, 0))) {
+        send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("start refused: no mission"));
+        return false;
+    }
+    int out = mission_first_outside(&a->mission, &a->params);
+    if (out >= 0) {
+        send_text_parts(a, MAV_SEVERITY_WARNING, SUR_FSTR("start refused: item "), (uint16_t)out, SUR_FSTR(" outside the work volume"));
+        return false;
+    }
+    return true;
 }
 
 static void send_param(app_t *a, uint8_t i)
@@ -115,10 +180,19 @@ static uint8_t do_command(app_t *a, const mavlink_command_long_t *c)
         }
         return MAV_RESULT_ACCEPTED;
     case MAV_CMD_MISSION_START:
-        if (!a->armed || mstore_count(&a->mission.store) == 0 || mission_busy(&a->mission)) {
+        if (!start_allowed(a)) {
             return MAV_RESULT_DENIED;
         }
         a->mode = SUR_MODE_MISSION;
+        return MAV_RESULT_ACCEPTED;
+    case MAV_CMD_DO_SET_MISSION_CURRENT: /* param1: seq (-1: keep), param2: 1 resets the mission */
+        if (c->param1 != -1.0f) {
+            if (!(c->param1 >= 0.0f && c->param1 < 65535.0f) || !set_current(a, (uint16_t)c->param1)) {
+                return MAV_RESULT_DENIED;
+            }
+        } else {
+            send_mission_current(a);
+        }
         return MAV_RESULT_ACCEPTED;
     case MAV_CMD_DO_PAUSE_CONTINUE: /* param1 0: hold, 1: continue */
         if (c->param1 == 0.0f && a->mode == SUR_MODE_MISSION) {
@@ -197,10 +271,23 @@ static void handle_host(app_t *a, const mavlink_message_t *msg)
         if (i < 0) {
             return; /* unknown names get no answer (the protocol's convention) */
         }
-        if (params_set(&a->params, (uint8_t)i, s.param_value) != HAL_OK) {
-            send_text(a, MAV_SEVERITY_WARNING, "PARAM_SET rejected: value outside limits");
+        int why = params_check(&a->params, (uint8_t)i, s.param_value);
+        if (why == PARAMS_EORDER) {
+            send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("PARAM_SET rejected: work volume min above max"));
+        } else if (why != PARAMS_OK) {
+            send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("PARAM_SET rejected: value outside limits"));
+        } else {
+            (void)params_set(&a->params, (uint8_t)i, s.param_value);
         }
         send_param(a, (uint8_t)i); /* the value now in force */
+        return;
+    }
+    case MAVLINK_MSG_ID_MISSION_SET_CURRENT: {
+        mavlink_mission_set_current_t s;
+        mavlink_msg_mission_set_current_decode(msg, &s);
+        if (link_for_us(s.target_system, s.target_component)) {
+            (void)set_current(a, s.seq);
+        }
         return;
     }
     default:

@@ -40,8 +40,27 @@ static bool send_request(const link_t *l, const mission_t *m)
 }
 
 /* MAV_MISSION_ACCEPTED and *out filled, or the result that rejects the item. */
+static bool global_frame(uint8_t f)
+{
+    return f == MAV_FRAME_GLOBAL || f == MAV_FRAME_GLOBAL_RELATIVE_ALT || f == MAV_FRAME_GLOBAL_INT
+        || f == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT || f == MAV_FRAME_GLOBAL_TERRAIN_ALT
+        || f == MAV_FRAME_GLOBAL_TERRAIN_ALT_INT;
+}
+
+/* True when the position (x, y in 0.1 mm, z in m) lies in the work volume. */
+bool mission_in_volume(const params_t *p, int32_t x_e4, int32_t y_e4, int32_t z_e4)
+{
+    return x_e4 >= e4(params_get(p, PARAM_WV_X_MIN)) && x_e4 <= e4(params_get(p, PARAM_WV_X_MAX))
+        && y_e4 >= e4(params_get(p, PARAM_WV_Y_MIN)) && y_e4 <= e4(params_get(p, PARAM_WV_Y_MAX))
+        && z_e4 >= e4(params_get(p, PARAM_WV_Z_MIN)) && z_e4 <= e4(params_get(p, PARAM_WV_Z_MAX));
+}
+
 static uint8_t validate(const rx_item_t *r, const params_t *p, mstore_item_t *out)
 {
+    if (r->seq == 0 && r->command == MAV_CMD_NAV_WAYPOINT && global_frame(r->frame)) {
+        *out = (mstore_item_t){.flags = MSTORE_F_HOME | MSTORE_F_AUTOCONTINUE};
+        return MAV_MISSION_ACCEPTED; /* the home item of QGC / MAVProxy files */
+    }
     if (r->frame != MAV_FRAME_LOCAL_NED) {
         return MAV_MISSION_UNSUPPORTED_FRAME;
     }
@@ -82,6 +101,11 @@ static uint8_t validate(const rx_item_t *r, const params_t *p, mstore_item_t *ou
     return MAV_MISSION_ACCEPTED;
 }
 
+static bool owner(const mission_t *m, const mavlink_message_t *msg)
+{
+    return msg->sysid == m->peer_sys && msg->compid == m->peer_comp;
+}
+
 static void end_transfer(mission_t *m, const link_t *l, uint8_t result)
 {
     mstore_abort(&m->store);
@@ -89,7 +113,7 @@ static void end_transfer(mission_t *m, const link_t *l, uint8_t result)
     m->state = MIS_IDLE;
 }
 
-static void start_transfer(mission_t *m, const mavlink_message_t *msg, uint16_t count)
+static void start_transfer(mission_t *m, const mavlink_message_t *msg, uint16_t count, uint32_t now_ms)
 {
     mstore_abort(&m->store);
     m->state = MIS_BEGIN;
@@ -98,29 +122,61 @@ static void start_transfer(mission_t *m, const mavlink_message_t *msg, uint16_t 
     m->tries = 0;
     m->peer_sys = msg->sysid;
     m->peer_comp = msg->compid;
+    m->t_peer_ms = now_ms;
     m->done_valid = false;
 }
 
-static void on_item(mission_t *m, const params_t *p, const link_t *l, const mavlink_message_t *msg, const rx_item_t *r)
+/* A transfer is running and msg is from another station: it is told so and nothing changes. */
+static bool deny_other(const mission_t *m, const link_t *l, const mavlink_message_t *msg, uint8_t mission_type)
+{
+    if (m->state == MIS_IDLE || owner(m, msg)) {
+        return false;
+    }
+    send_ack(l, msg->sysid, msg->compid, MAV_MISSION_DENIED, mission_type);
+    return true;
+}
+
+int mission_first_outside(const mission_t *m, const params_t *p)
+{
+    uint16_t n = mstore_count(&m->store);
+    for (uint16_t i = 0; i < n; i++) {
+        mstore_item_t it;
+        if (mstore_read(&m->store, i, &it) == HAL_OK && !(it.flags & MSTORE_F_HOME)
+            && !mission_in_volume(p, it.x_e4, it.y_e4, it.z_e4)) {
+            return i;
+        }
+    }
+    return -1;
+}
+
+bool mission_is_home(const mission_t *m, uint16_t seq)
+{
+    mstore_item_t it;
+    return seq == 0 && mstore_read(&m->store, 0, &it) == HAL_OK && (it.flags & MSTORE_F_HOME);
+}
+
+static void on_item(mission_t *m, const params_t *p, const link_t *l, const mavlink_message_t *msg, const rx_item_t *r,
+                    uint32_t now_ms)
 {
     if (r->mission_type != MAV_MISSION_TYPE_MISSION) {
         return;
     }
     if (m->state == MIS_IDLE) {
         /* The peer missed our final ACK and resent its last item: repeat the ACK. */
-        if (m->done_valid && msg->sysid == m->done_sys && r->seq + 1u == m->done_count) {
+        if (m->done_valid && msg->sysid == m->done_sys && msg->compid == m->done_comp && r->seq + 1u == m->done_count) {
             send_ack(l, msg->sysid, msg->compid, MAV_MISSION_ACCEPTED, MAV_MISSION_TYPE_MISSION);
         }
         return;
     }
-    if (msg->sysid != m->peer_sys || (m->state != MIS_WAIT && m->state != MIS_REQUEST)) {
+    if (!owner(m, msg) || (m->state != MIS_WAIT && m->state != MIS_REQUEST)) {
         return; /* not our transfer, or a repeat while the commit lands */
     }
-    if (r->seq < m->next) {
-        return; /* a duplicate; the request timer resends what we need */
-    }
-    if (r->seq > m->next) {
-        end_transfer(m, l, MAV_MISSION_INVALID_SEQUENCE);
+    if (r->seq != m->next) {
+        /* Out of sequence (mavlink.io: recoverable): drop it and ask for the expected item
+         * again at once; it counts as a retry, so a peer stuck on the wrong item ends. */
+        if (m->state == MIS_WAIT) {
+            m->t_ms = now_ms - MISSION_ITEM_TIMEOUT_MS;
+        }
         return;
     }
     mstore_item_t it;
@@ -135,6 +191,7 @@ static void on_item(mission_t *m, const params_t *p, const link_t *l, const mavl
     }
     m->next++;
     m->tries = 0;
+    m->t_peer_ms = now_ms;
     m->state = (m->next == m->count) ? MIS_COMMIT : MIS_REQUEST;
 }
 
@@ -146,6 +203,7 @@ static void send_item(const mission_t *m, const link_t *l, const mavlink_message
         send_ack(l, req->sysid, req->compid, MAV_MISSION_INVALID_SEQUENCE, MAV_MISSION_TYPE_MISSION);
         return;
     }
+    uint8_t frame = (it.flags & MSTORE_F_HOME) ? MAV_FRAME_GLOBAL : MAV_FRAME_LOCAL_NED;
     float p1 = (float)it.hold_cs / 100.0f;
     float p2 = (float)it.accept_mm / 1000.0f;
     float p4 = (it.flags & MSTORE_F_YAW_NAN) ? F_NAN : 0.0f;
@@ -154,11 +212,11 @@ static void send_item(const mission_t *m, const link_t *l, const mavlink_message
     uint8_t ac = (it.flags & MSTORE_F_AUTOCONTINUE) ? 1 : 0;
     if (as_int) {
         mavlink_msg_mission_item_int_pack_chan(SUR_SYSID, SUR_COMPID, l->chan, &msg, req->sysid, req->compid, seq,
-                                               MAV_FRAME_LOCAL_NED, MAV_CMD_NAV_WAYPOINT, cur, ac, p1, p2, 0.0f, p4,
+                                               frame, MAV_CMD_NAV_WAYPOINT, cur, ac, p1, p2, 0.0f, p4,
                                                it.x_e4, it.y_e4, z, MAV_MISSION_TYPE_MISSION);
     } else {
         mavlink_msg_mission_item_pack_chan(SUR_SYSID, SUR_COMPID, l->chan, &msg, req->sysid, req->compid, seq,
-                                           MAV_FRAME_LOCAL_NED, MAV_CMD_NAV_WAYPOINT, cur, ac, p1, p2, 0.0f, p4,
+                                           frame, MAV_CMD_NAV_WAYPOINT, cur, ac, p1, p2, 0.0f, p4,
                                            (float)it.x_e4 / 1e4f, (float)it.y_e4 / 1e4f, z, MAV_MISSION_TYPE_MISSION);
     }
     (void)link_send(l, &msg);
@@ -177,7 +235,8 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
     case MAVLINK_MSG_ID_MISSION_COUNT: {
         mavlink_mission_count_t c;
         mavlink_msg_mission_count_decode(msg, &c);
-        if (!link_for_us(c.target_system, c.target_component) || m->state == MIS_LANDING) {
+        if (!link_for_us(c.target_system, c.target_component) || deny_other(m, l, msg, c.mission_type)
+            || m->state == MIS_LANDING) {
             return; /* while a commit lands (< 0.3 s) the peer's retry finds us ready */
         }
         if (c.mission_type != MAV_MISSION_TYPE_MISSION) {
@@ -187,7 +246,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
             m->state = MIS_IDLE;
             send_ack(l, msg->sysid, msg->compid, MAV_MISSION_NO_SPACE, c.mission_type);
         } else {
-            start_transfer(m, msg, c.count);
+            start_transfer(m, msg, c.count, now_ms);
             mission_poll(m, l, now_ms);
         }
         return;
@@ -195,14 +254,15 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
     case MAVLINK_MSG_ID_MISSION_CLEAR_ALL: {
         mavlink_mission_clear_all_t c;
         mavlink_msg_mission_clear_all_decode(msg, &c);
-        if (!link_for_us(c.target_system, c.target_component) || m->state == MIS_LANDING) {
+        if (!link_for_us(c.target_system, c.target_component) || deny_other(m, l, msg, c.mission_type)
+            || m->state == MIS_LANDING) {
             return;
         }
         if (c.mission_type != MAV_MISSION_TYPE_MISSION && c.mission_type != MAV_MISSION_TYPE_ALL) {
             send_ack(l, msg->sysid, msg->compid, MAV_MISSION_ACCEPTED, c.mission_type); /* already empty */
             return;
         }
-        start_transfer(m, msg, 0);
+        start_transfer(m, msg, 0, now_ms);
         mission_poll(m, l, now_ms);
         return;
     }
@@ -215,7 +275,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
         rx_item_t r = {.seq = i.seq, .command = i.command, .frame = i.frame, .autocontinue = i.autocontinue,
                        .mission_type = i.mission_type, .p1 = i.param1, .p2 = i.param2, .p3 = i.param3, .p4 = i.param4,
                        .x_e4 = i.x, .y_e4 = i.y, .x_ok = true, .y_ok = true, .z = i.z};
-        on_item(m, p, l, msg, &r);
+        on_item(m, p, l, msg, &r, now_ms);
         return;
     }
     case MAVLINK_MSG_ID_MISSION_ITEM: {
@@ -228,7 +288,7 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
         rx_item_t r = {.seq = i.seq, .command = i.command, .frame = i.frame, .autocontinue = i.autocontinue,
                        .mission_type = i.mission_type, .p1 = i.param1, .p2 = i.param2, .p3 = i.param3, .p4 = i.param4,
                        .x_e4 = xok ? e4(i.x) : 0, .y_e4 = yok ? e4(i.y) : 0, .x_ok = xok, .y_ok = yok, .z = i.z};
-        on_item(m, p, l, msg, &r);
+        on_item(m, p, l, msg, &r, now_ms);
         return;
     }
     case MAVLINK_MSG_ID_MISSION_REQUEST_LIST: {
@@ -264,23 +324,11 @@ void mission_handle(mission_t *m, const params_t *p, const link_t *l, const mavl
         mavlink_mission_ack_t k;
         mavlink_msg_mission_ack_decode(msg, &k);
         if (link_for_us(k.target_system, k.target_component) && k.mission_type == MAV_MISSION_TYPE_MISSION
-            && msg->sysid == m->peer_sys && k.type != MAV_MISSION_ACCEPTED
+            && owner(m, msg) && k.type != MAV_MISSION_ACCEPTED
             && m->state != MIS_IDLE && m->state != MIS_LANDING) {
             mstore_abort(&m->store);
             m->state = MIS_IDLE;
         }
-        return;
-    }
-    case MAVLINK_MSG_ID_MISSION_SET_CURRENT: {
-        mavlink_mission_set_current_t s;
-        mavlink_msg_mission_set_current_decode(msg, &s);
-        if (!link_for_us(s.target_system, s.target_component) || s.seq >= mstore_count(&m->store)) {
-            return;
-        }
-        m->current = s.seq;
-        mavlink_msg_mission_current_pack_chan(SUR_SYSID, SUR_COMPID, l->chan, &out, m->current,
-                                              mstore_count(&m->store), MISSION_STATE_NOT_STARTED, 0);
-        (void)link_send(l, &out);
         return;
     }
     default:
@@ -300,11 +348,14 @@ void mission_poll(mission_t *m, const link_t *l, uint32_t now_ms)
         if (hal_eeprom_write_free() >= MSTORE_ITEM_BYTES && send_request(l, m)) {
             m->tries = 1;
             m->t_ms = now_ms;
+            m->t_peer_ms = now_ms; /* the peer's time runs from our request, not the EEPROM's wait */
             m->state = MIS_WAIT;
         }
         break;
     case MIS_WAIT:
-        if ((uint32_t)(now_ms - m->t_ms) >= MISSION_TIMEOUT_MS) {
+        if ((uint32_t)(now_ms - m->t_peer_ms) >= MISSION_TIMEOUT_MS) {
+            end_transfer(m, l, MAV_MISSION_OPERATION_CANCELLED);
+        } else if ((uint32_t)(now_ms - m->t_ms) >= MISSION_ITEM_TIMEOUT_MS) {
             if (m->tries > MISSION_RETRIES) {
                 end_transfer(m, l, MAV_MISSION_OPERATION_CANCELLED);
             } else if (send_request(l, m)) {
@@ -325,7 +376,9 @@ void mission_poll(mission_t *m, const link_t *l, uint32_t now_ms)
             m->current = 0;
             m->done_valid = true;
             m->done_sys = m->peer_sys;
+            m->done_comp = m->peer_comp;
             m->done_count = m->count;
+            m->committed = true;
         }
         break;
     case MIS_IDLE:

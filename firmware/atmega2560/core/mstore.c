@@ -134,9 +134,7 @@ int mstore_commit(mstore_t *s)
         return -HAL_EINVAL;
     }
     slot_hdr_t h = {.magic = MSTORE_MAGIC, .gen = (uint8_t)(s->gen + 1u), .count = s->w_count, .data_crc = s->w_crc};
-    uint8_t b[SLOT_HDR_BYTES];
-    slot_hdr_encode(&h, b);
-    int r = hal_eeprom_write(slot_addr(s, s->w_slot), b, sizeof b);
+    int r = slot_hdr_queue(slot_addr(s, s->w_slot), &h);
     if (r < 0) {
         return r;
     }

@@ -22,6 +22,7 @@
 enum {
     MSTORE_F_AUTOCONTINUE = 0x01, /* go on to the next item after this one */
     MSTORE_F_YAW_NAN = 0x02,      /* param4 (yaw) was NaN: keep heading; else it was 0 */
+    MSTORE_F_HOME = 0x04,         /* item 0 given as a home position in a global frame */
 };
 
 typedef struct {

@@ -111,9 +111,23 @@ void params_limits(uint8_t i, float *min, float *max)
     *max = i < PARAM_COUNT ? defs[i].max : 0.0f;
 }
 
-int params_set(params_t *p, uint8_t i, float v)
+int params_check(const params_t *p, uint8_t i, float v)
 {
     if (i >= PARAM_COUNT || !f_isfinite(v) || v < defs[i].min || v > defs[i].max) {
+        return PARAMS_ELIMITS;
+    }
+    if (i <= PARAM_WV_Z_MAX) { /* the work volume: pairs (min, max) */
+        bool is_min = ((i - PARAM_WV_X_MIN) & 1u) == 0;
+        if (is_min ? v > p->v[i + 1u] : v < p->v[i - 1u]) {
+            return PARAMS_EORDER;
+        }
+    }
+    return PARAMS_OK;
+}
+
+int params_set(params_t *p, uint8_t i, float v)
+{
+    if (params_check(p, i, v) != PARAMS_OK) {
         return -HAL_EINVAL;
     }
     if (memcmp(&p->v[i], &v, sizeof v) != 0) {
@@ -137,13 +151,11 @@ void params_poll(params_t *p)
     encode(p, data);
     slot_hdr_t h = {.magic = PARAMS_MAGIC, .gen = (uint8_t)(p->gen + 1u), .count = PARAM_COUNT,
                     .data_crc = slot_crc(SLOT_CRC_INIT, data, sizeof data)};
-    uint8_t hb[SLOT_HDR_BYTES];
-    slot_hdr_encode(&h, hb);
     const uint8_t zero = 0;
     uint16_t a = slot_addr(p, slot);
     (void)hal_eeprom_write(a, &zero, 1);
     (void)hal_eeprom_write((uint16_t)(a + SLOT_HDR_BYTES), data, sizeof data);
-    (void)hal_eeprom_write(a, hb, sizeof hb);
+    (void)slot_hdr_queue(a, &h); /* room for all three was checked above */
     p->slot = (int8_t)slot;
     p->gen = h.gen;
     p->dirty = false;

@@ -43,8 +43,14 @@ int params_find(const char *name);
 /* Copies the 16-char name of parameter i (NUL-padded, no terminator when 16 long). */
 void params_name(uint8_t i, char out[PARAM_NAME_LEN]);
 
-/* Sets parameter i. HAL_OK; -HAL_EINVAL when i is out of range or v is not finite or lies
- * outside the parameter's limits (the value is then unchanged). Persisted by params_poll. */
+/* Why a value would be refused for parameter i: PARAMS_OK, PARAMS_ELIMITS (unknown i, not
+ * finite, or outside the parameter's limits), PARAMS_EORDER (a work-volume minimum above its
+ * maximum, or a maximum below its minimum). */
+enum { PARAMS_OK = 0, PARAMS_ELIMITS = 1, PARAMS_EORDER = 2 };
+int params_check(const params_t *p, uint8_t i, float v);
+
+/* Sets parameter i. HAL_OK; -HAL_EINVAL when params_check refuses v (the value is then
+ * unchanged). Persisted by params_poll. */
 int params_set(params_t *p, uint8_t i, float v);
 
 /* The limits of parameter i, for messages. */

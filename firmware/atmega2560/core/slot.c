@@ -24,6 +24,18 @@ void slot_hdr_encode(const slot_hdr_t *h, uint8_t out[SLOT_HDR_BYTES])
     out[7] = (uint8_t)(c >> 8);
 }
 
+int slot_hdr_queue(uint16_t addr, const slot_hdr_t *h)
+{
+    uint8_t b[SLOT_HDR_BYTES];
+    slot_hdr_encode(h, b);
+    if (hal_eeprom_write_free() < SLOT_HDR_BYTES) {
+        return -HAL_ENOSPC;
+    }
+    (void)hal_eeprom_write((uint16_t)(addr + 1u), &b[1], SLOT_HDR_BYTES - 1u);
+    (void)hal_eeprom_write(addr, &b[0], 1);
+    return HAL_OK;
+}
+
 bool slot_hdr_read(uint16_t addr, uint8_t magic, slot_hdr_t *h)
 {
     uint8_t b[SLOT_HDR_BYTES];

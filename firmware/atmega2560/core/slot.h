@@ -2,10 +2,14 @@
  * slot.h - atomic records in EEPROM: two slots, a header written last.
  *
  * A record (the mission, the parameters) lives in one of two fixed EEPROM regions, A and B.
- * A writer invalidates the older slot's header, streams the data into it, and queues the
- * new header (generation + 1, the data's CRC, the header's own CRC) last. The EEPROM
- * programs the queue in order, so a reset at any byte leaves the newer valid slot whole:
- * either the old record (header not yet complete) or the new one.
+ * A writer invalidates the older slot (its magic byte to 0), streams the data into it, and
+ * queues the new header (generation + 1, the data's CRC, the header's own CRC) last, with
+ * the magic byte after the other seven (slot_hdr_queue). The EEPROM programs the queue in
+ * order, so a reset at any byte leaves the newer valid slot whole: until the magic byte is
+ * programmed the slot is invalid (the old record stays current), and everything else of the
+ * new record is complete before it. A torn magic byte (reset while it was programmed) reads
+ * as 0x00..0xFF: any value but the magic keeps the old record; the magic itself can only
+ * appear with the new record complete. Generations compare with wrap-around (slot_pick).
  *
  * CRCs are CRC-16/MCRF4XX, the MAVLink checksum (crc_accumulate of checksum.h).
  */
@@ -30,6 +34,10 @@ uint16_t slot_crc(uint16_t crc, const uint8_t *p, uint16_t n);
 
 /* Serialises a header with its own CRC into 8 bytes. */
 void slot_hdr_encode(const slot_hdr_t *h, uint8_t out[SLOT_HDR_BYTES]);
+
+/* Queues the header for the slot at addr: bytes 1..7, then the magic byte 0 last. All or
+ * nothing: HAL_OK, or -HAL_ENOSPC when the EEPROM queue lacks room for the 8 bytes. */
+int slot_hdr_queue(uint16_t addr, const slot_hdr_t *h);
 
 /* Reads the header at addr; true when magic matches and its CRC holds. */
 bool slot_hdr_read(uint16_t addr, uint8_t magic, slot_hdr_t *h);

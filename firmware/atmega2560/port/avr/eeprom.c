@@ -22,6 +22,7 @@ static void program_next(void)
     uint8_t t = q_tail;
     EEAR = q_addr[t];
     EEDR = q_data[t];
+    PORT_BARRIER();
     /* EEMPE then EEPE within four cycles. */
     EECR |= _BV(EEMPE);
     EECR |= _BV(EEPE);
@@ -80,6 +81,7 @@ int hal_eeprom_write(uint16_t addr, const void *src, uint16_t n)
         uint8_t h = q_head;
         q_addr[h] = (uint16_t)(addr + i);
         q_data[h] = s[i];
+        PORT_BARRIER(); /* the entry is in place before the index publishes it to the ISR */
         q_head = (uint8_t)((h + 1u) & (QLEN - 1u));
     }
     kick();

@@ -3,8 +3,8 @@
  * measurement, and the loop that runs the core (app.h).
  *
  * Timer1 runs in CTC mode at F_CPU/8 = 2 MHz with TOP = 39999: one compare match every
- * 20 ms, exactly 320000 CPU cycles. GPIOR0 gets 1 before and 2 after each core step, a
- * one-cycle marker a simulator can time the step by.
+ * 20 ms, exactly 320000 CPU cycles. GPIOR0 gets 1 before and 2 after each core step, 3
+ * and 4 around each app_poll: one-cycle markers a simulator can time them by.
  */
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -33,7 +33,18 @@ static bool reset_requested;
 static uint16_t load_permille;
 static uint32_t load_step_max;
 
+/* The reset cause. MCUSR tells it when the application is the first code to run, but the
+ * Mega's bootloader (stk500v2) reads MCUSR and clears it before it starts the application.
+ * So the firmware also keeps a marker in .noinit RAM, which a reset does not clear: RUNNING
+ * while it runs, WDT_HANG when the watchdog's early-warning interrupt found the loop hung,
+ * REBOOT when it lets the watchdog bite on purpose. At power-on the RAM holds noise (a
+ * 32-bit magic matches by chance with p = 2^-32). */
+#define MARK_RUNNING 0x52554E21UL  /* "RUN!" */
+#define MARK_WDT_HANG 0x57444721UL /* "WDG!" */
+#define MARK_REBOOT 0x52424F54UL   /* "RBOT" */
 uint8_t mcusr_at_boot __attribute__((section(".noinit")));
+volatile uint32_t reset_mark __attribute__((section(".noinit")));
+static uint8_t reset_cause;
 
 /* Before .data/.bss are set up: keep the reset cause, stop a watchdog that caused the
  * reset (it stays enabled at 15 ms otherwise), and paint the free RAM for the stack
@@ -51,6 +62,14 @@ void boot_early(void)
     }
 }
 
+/* The watchdog runs in interrupt-and-reset mode: a first time-out (the loop missed
+ * WDT_TIMEOUT) raises this interrupt, which marks the cause; the hardware then clears WDIE,
+ * and the next time-out resets. A hang with interrupts off skips the mark, not the reset. */
+ISR(WDT_vect)
+{
+    reset_mark = MARK_WDT_HANG;
+}
+
 ISR(TIMER1_COMPA_vect)
 {
     ticks++;
@@ -59,8 +78,8 @@ ISR(TIMER1_COMPA_vect)
     }
 }
 
-/* Timer1 counts since boot (0.5 us each), consistent across the compare match. */
-static uint32_t now_counts(void)
+/* Ticks since boot and the Timer1 count within the tick, consistent across the compare match. */
+static void now_ticks(uint32_t *t_out, uint16_t *c_out)
 {
     uint32_t t;
     uint16_t c;
@@ -75,17 +94,64 @@ static uint32_t now_counts(void)
             }
         }
     }
+    *t_out = t;
+    *c_out = c;
+}
+
+/* Timer1 counts (0.5 us each) modulo 2^32: wraps every 35.8 minutes, for differences only. */
+static uint32_t now_counts(void)
+{
+    uint32_t t;
+    uint16_t c;
+    now_ticks(&t, &c);
     return t * (TIMER_TOP + 1u) + c;
 }
 
+/* 20 ms a tick plus the count within it: wraps at 2^32 ms (49.7 days), as hal.h says. */
 uint32_t hal_millis(void)
 {
-    return now_counts() / 2000u;
+    uint32_t t;
+    uint16_t c;
+    now_ticks(&t, &c);
+    return t * (1000u / APP_TICK_HZ) + c / (uint16_t)(COUNTS_PER_SECOND / 1000u);
 }
 
 uint8_t hal_reset_cause(void)
 {
-    return mcusr_at_boot;
+    return reset_cause;
+}
+
+/* The cause from MCUSR when it has one (no bootloader), else from the .noinit marker. */
+static void reset_cause_init(void)
+{
+    if (mcusr_at_boot & 0x0Fu) {
+        reset_cause = mcusr_at_boot & 0x0Fu;
+    } else if (reset_mark == MARK_WDT_HANG || reset_mark == MARK_REBOOT) {
+        reset_cause = _BV(WDRF);
+    } else if (reset_mark == MARK_RUNNING) {
+        reset_cause = _BV(EXTRF);
+    } else {
+        reset_cause = _BV(PORF);
+    }
+    reset_mark = MARK_RUNNING;
+}
+
+/* The watchdog at WDT_TIMEOUT in interrupt-and-reset mode (see WDT_vect): a hang resets
+ * within two time-outs, 2 x 120 ms. */
+static void watchdog_arm(void)
+{
+    wdt_reset();
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        WDTCSR = _BV(WDCE) | _BV(WDE);
+        WDTCSR = _BV(WDIE) | _BV(WDE) | _BV(WDP1) | _BV(WDP0); /* 128 kHz / 16k = 125 ms (datasheet: 0.125 s) */
+    }
+}
+
+static void watchdog_feed(void)
+{
+    wdt_reset();
+    WDTCSR |= _BV(WDIE); /* re-arm the early warning (the hardware clears it on a time-out) */
 }
 
 void hal_request_reset(void)
@@ -133,10 +199,11 @@ static void timer_init(void)
 
 int main(void)
 {
+    reset_cause_init();
     timer_init();
     port_uart_init();
     app_init(&app);
-    wdt_enable(WDTO_500MS);
+    watchdog_arm();
     set_sleep_mode(SLEEP_MODE_IDLE);
     sei();
 
@@ -144,8 +211,10 @@ int main(void)
     uint8_t ticks_in_second = 0;
     uint32_t t_wake = now_counts();
     for (;;) {
-        wdt_reset();
+        watchdog_feed();
+        GPIOR0 = 3;
         app_poll(&app);
+        GPIOR0 = 4;
         while (tick_pending) {
             ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { tick_pending--; }
             uint32_t t0 = now_counts();
@@ -163,9 +232,12 @@ int main(void)
                 busy = 0;
                 step_max = 0;
             }
+            GPIOR0 = 3;
             app_poll(&app);
+            GPIOR0 = 4;
         }
         if (reset_requested && port_uart_tx_idle(HAL_UART_HOST)) {
+            reset_mark = MARK_REBOOT;
             wdt_enable(WDTO_15MS);
             for (;;) {
             }

@@ -5,6 +5,11 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+/* A compiler barrier: stores and loads before it are not moved after it, nor later ones
+ * before it. Used between a ring's data and the index that publishes it to the other side
+ * (the ISR or the loop); the AVR has no store reordering of its own. */
+#define PORT_BARRIER() __asm__ __volatile__("" ::: "memory")
+
 void port_uart_init(void);
 bool port_uart_tx_idle(uint8_t uart);
 bool port_uart_rx_pending(void);

@@ -7,6 +7,7 @@
 #define SUR_RING_H
 
 #include <stdint.h>
+#include "port.h"
 
 typedef struct {
     uint8_t *buf;
@@ -21,12 +22,14 @@ static inline uint8_t ring_free(const ring_t *r) { return (uint8_t)(r->mask - ri
 static inline void ring_put(ring_t *r, uint8_t c)
 {
     r->buf[r->head] = c;
+    PORT_BARRIER(); /* the byte is in place before the index says so */
     r->head = (uint8_t)((r->head + 1u) & r->mask);
 }
 
 static inline uint8_t ring_get(ring_t *r)
 {
     uint8_t c = r->buf[r->tail];
+    PORT_BARRIER(); /* the byte is read before its place is handed back */
     r->tail = (uint8_t)((r->tail + 1u) & r->mask);
     return c;
 }

@@ -1,4 +1,4 @@
-/* uart.c - AVR port: USART0..2 at 115200 8N1, interrupt-driven RX and TX rings (hal.h). */
+/* uart.c - AVR port: USART0..2, 8N1, interrupt-driven RX and TX rings (hal.h). */
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <util/atomic.h>
@@ -7,8 +7,13 @@
 #include "port.h"
 #include "ring.h"
 
-/* U2X mode: UBRR = F_CPU / (8 * baud) - 1 = 16 -> 117647 baud, +2.1 %, as on every Arduino Mega. */
-#define UBRR_115200 16u
+/* U2X mode, UBRR = round(F_CPU / (8 * baud)) - 1. From 16 MHz: 115200 -> UBRR 16, 117647
+ * baud (+2.1 %, as on every Arduino Mega, and as the Mega's 16U2 USB bridge makes it too);
+ * 250000 -> UBRR 7, exact; 38400 -> UBRR 51, 38462 (+0.16 %); 9600 -> 207, 9615 (+0.16 %). */
+static uint16_t ubrr_for(uint32_t baud)
+{
+    return (uint16_t)((F_CPU + 4u * baud) / (8u * baud) - 1u);
+}
 
 static uint8_t host_rx[128], host_tx[256], cam_rx[128], cam_tx[32], imu_rx[64], imu_tx[16];
 
@@ -23,20 +28,51 @@ static port_uart_t uarts[HAL_UART_COUNT] = {
     {{imu_rx, sizeof imu_rx - 1u, 0, 0}, {imu_tx, sizeof imu_tx - 1u, 0, 0}, 0},
 };
 
-#define SETUP(n)                                                                         \
+/* U2Xn before UBRRn: simavr works out the bit time when UBRRn is written (SIMAVR.md). */
+#define SETUP(n, baud)                                                                   \
     do {                                                                                 \
-        UBRR##n##H = (uint8_t)(UBRR_115200 >> 8);                                        \
-        UBRR##n##L = (uint8_t)UBRR_115200;                                               \
+        uint16_t ubrr = ubrr_for(baud);                                                  \
         UCSR##n##A = (uint8_t)_BV(U2X##n);                                               \
         UCSR##n##C = (uint8_t)(_BV(UCSZ##n##1) | _BV(UCSZ##n##0));                       \
+        UBRR##n##H = (uint8_t)(ubrr >> 8);                                               \
+        UBRR##n##L = (uint8_t)ubrr;                                                      \
         UCSR##n##B = (uint8_t)(_BV(RXEN##n) | _BV(TXEN##n) | _BV(RXCIE##n));             \
     } while (0)
 
 void port_uart_init(void)
 {
-    SETUP(0);
-    SETUP(1);
-    SETUP(2);
+    SETUP(0, HAL_BAUD_HOST);
+    SETUP(1, HAL_BAUD_CAMERA);
+    SETUP(2, HAL_BAUD_IMU);
+}
+
+int hal_uart_set_baud(uint8_t uart, uint32_t baud)
+{
+    if (uart >= HAL_UART_COUNT || baud < 2400u || baud > 1000000u) {
+        return -HAL_EINVAL;
+    }
+    uint16_t ubrr = ubrr_for(baud);
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
+    {
+        switch (uart) {
+        case 0: UBRR0H = (uint8_t)(ubrr >> 8); UBRR0L = (uint8_t)ubrr; break;
+        case 1: UBRR1H = (uint8_t)(ubrr >> 8); UBRR1L = (uint8_t)ubrr; break;
+        default: UBRR2H = (uint8_t)(ubrr >> 8); UBRR2L = (uint8_t)ubrr; break;
+        }
+    }
+    return HAL_OK;
+}
+
+uint32_t hal_uart_baud(uint8_t uart)
+{
+    uint16_t ubrr;
+    switch (uart) {
+    case 0: ubrr = UBRR0; break;
+    case 1: ubrr = UBRR1; break;
+    case 2: ubrr = UBRR2; break;
+    default: return 0;
+    }
+    return (uint32_t)(F_CPU / (8u * ((uint32_t)ubrr + 1u)));
 }
 
 #define RX_ISR(n)                                                                        \

@@ -5,7 +5,7 @@
 
 #include <string.h>
 
-#define BYTE_NS 86806u         /* 10 bits at 115200 baud */
+#define F_CPU_HZ 16000000u     /* the ATmega2560's crystal: line rates come from its dividers */
 #define EE_BYTE_NS 3400000u    /* ATmega2560 datasheet: 3.4 ms per EEPROM byte */
 #define TICK_NS (1000000000u / APP_TICK_HZ)
 #define WIRE_LEN 16384u
@@ -24,6 +24,8 @@ static uint8_t fifo_get(fifo_t *f) { return f->buf[f->tail++ & (f->size - 1u)]; 
 typedef struct {
     fifo_t wire_in, rx, tx, wire_out;
     uint64_t rx_due_ns, tx_due_ns; /* when the byte on the wire completes */
+    uint32_t ubrr;                 /* the divider, U2X mode, as the AVR port sets it */
+    uint32_t wire_baud;            /* the sender's rate on wire_in (0: the same as ours) */
     uint16_t lost;
 } nuart_t;
 
@@ -39,6 +41,14 @@ static uint64_t ee_due_ns; /* when the byte being programmed completes; 0: idle 
 
 static app_t app;
 static uint64_t now_ns, tick_due_ns;
+static uint32_t millis_offset; /* harness: where hal_millis starts after a boot */
+static int32_t ee_cut_after = -1; /* harness: power fails as this many more bytes complete */
+static int ee_cut_mode;
+
+static uint32_t ubrr_for(uint32_t baud) { return (F_CPU_HZ + 4u * baud) / (8u * baud) - 1u; }
+
+/* 10 bit times at the rate the divider makes. */
+static uint64_t byte_ns(uint32_t baud) { return 10000000000ULL / (baud ? baud : 1u); }
 static uint8_t reset_cause;
 static int reset_requested;
 static uint32_t resets;
@@ -61,6 +71,8 @@ static void hw_clear(int wires)
         }
         u->rx = (fifo_t){rxs[i], rxn[i], 0, 0};
         u->tx = (fifo_t){txs[i], txn[i], 0, 0};
+        static const uint32_t boot_baud[HAL_UART_COUNT] = {HAL_BAUD_HOST, HAL_BAUD_CAMERA, HAL_BAUD_IMU};
+        u->ubrr = ubrr_for(boot_baud[i]);
         u->tx_due_ns = 0;
         u->lost = 0;
     }
@@ -74,6 +86,7 @@ static uint64_t boot_ns; /* when the firmware last started */
 static void boot(uint8_t cause, int wires)
 {
     hw_clear(wires);
+    millis_offset = 0;
     boot_ns = now_ns;
     tick_due_ns = now_ns + TICK_NS;
     reset_cause = cause;
@@ -132,7 +145,21 @@ uint16_t hal_uart_rx_lost(uint8_t uart)
 
 uint32_t hal_millis(void)
 {
-    return (uint32_t)((now_ns - boot_ns) / 1000000u);
+    return (uint32_t)((now_ns - boot_ns) / 1000000u) + millis_offset;
+}
+
+int hal_uart_set_baud(uint8_t uart, uint32_t baud)
+{
+    if (uart >= HAL_UART_COUNT || baud < 2400u || baud > 1000000u) {
+        return -HAL_EINVAL;
+    }
+    uarts[uart].ubrr = ubrr_for(baud);
+    return HAL_OK;
+}
+
+uint32_t hal_uart_baud(uint8_t uart)
+{
+    return uart < HAL_UART_COUNT ? F_CPU_HZ / (8u * (uarts[uart].ubrr + 1u)) : 0u;
 }
 
 void hal_eeprom_read(uint16_t addr, void *dst, uint16_t n)
@@ -206,13 +233,13 @@ void native_run_us(uint32_t us)
             nuart_t *u = &uarts[i];
             if (fifo_used(&u->wire_in)) {
                 if (!u->rx_due_ns) {
-                    u->rx_due_ns = now_ns + BYTE_NS;
+                    u->rx_due_ns = now_ns + byte_ns(u->wire_baud ? u->wire_baud : hal_uart_baud((uint8_t)i));
                 }
                 next = min_u64(next, u->rx_due_ns);
             }
             if (fifo_used(&u->tx)) {
                 if (!u->tx_due_ns) {
-                    u->tx_due_ns = now_ns + BYTE_NS;
+                    u->tx_due_ns = now_ns + byte_ns(hal_uart_baud((uint8_t)i));
                 }
                 next = min_u64(next, u->tx_due_ns);
             }
@@ -248,7 +275,23 @@ void native_run_us(uint32_t us)
             }
         }
         if (ee_due_ns && ee_due_ns <= now_ns) {
-            eeprom[eq_addr[eq_tail % EE_QLEN]] = eq_data[eq_tail % EE_QLEN];
+            uint16_t a = eq_addr[eq_tail % EE_QLEN];
+            uint8_t v = eq_data[eq_tail % EE_QLEN];
+            if (ee_cut_after == 0) {
+                /* Power fails while this byte is programmed: erased, or half programmed. */
+                ee_cut_after = -1;
+                if (ee_cut_mode == NATIVE_TEAR_ERASED) {
+                    eeprom[a] = 0xFFu;
+                } else if (ee_cut_mode == NATIVE_TEAR_HALF) {
+                    eeprom[a] = (uint8_t)(v | 0x0Fu); /* high nibble programmed, low still erased */
+                }
+                native_reset(1u);
+                continue;
+            }
+            if (ee_cut_after > 0) {
+                ee_cut_after--;
+            }
+            eeprom[a] = v;
             eq_tail++;
             ee_due_ns = 0;
             wake = 1;
@@ -320,4 +363,27 @@ uint16_t native_eeprom_pending(void)
 uint16_t native_rx_lost(uint8_t uart)
 {
     return hal_uart_rx_lost(uart);
+}
+
+void native_set_millis(uint32_t ms)
+{
+    millis_offset = ms - (uint32_t)((now_ns - boot_ns) / 1000000u);
+}
+
+uint32_t native_uart_baud(uint8_t uart)
+{
+    return hal_uart_baud(uart);
+}
+
+void native_wire_baud(uint8_t uart, uint32_t baud)
+{
+    if (uart < HAL_UART_COUNT) {
+        uarts[uart].wire_baud = baud;
+    }
+}
+
+void native_eeprom_cut(int32_t after_bytes, int mode)
+{
+    ee_cut_after = after_bytes;
+    ee_cut_mode = mode;
 }

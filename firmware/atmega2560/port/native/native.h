@@ -2,8 +2,9 @@
  * native.h - the native port: the core on a PC, in simulated time, for the HIL.
  *
  * The port stands in for the ATmega2560's peripherals: each UART has a wire on each side
- * that moves one byte per 10 bit times at 115200 baud, into and out of RX/TX rings of the
- * AVR port's sizes; the EEPROM programs its write queue at 3.4 ms a byte; the 50 Hz timer
+ * that moves one byte per 10 bit times (at the rate the firmware's divider makes from
+ * 16 MHz; the inbound wire at its sender's rate when set), into and out of RX/TX rings of
+ * the AVR port's sizes; the EEPROM programs its write queue at 3.4 ms a byte; the 50 Hz timer
  * calls app_tick. Time moves only in native_run_us. One robot per process (the port's
  * state is the hardware's, static). These declarations are also the cffi cdef.
  */
@@ -44,5 +45,22 @@ uint16_t native_eeprom_pending(void);
 
 /* RX bytes lost on uart (ring full) since boot. */
 uint16_t native_rx_lost(uint8_t uart);
+
+/* Harness: hal_millis reads ms now (and counts on from there), to test the 2^32 wrap. */
+void native_set_millis(uint32_t ms);
+
+/* The rate uart runs at (what the firmware's divider makes from 16 MHz), baud. */
+uint32_t native_uart_baud(uint8_t uart);
+
+/* The rate of the sender on uart's inbound wire (its byte time); 0: the same as ours.
+ * Garbling by a rate mismatch is the caller's (hil/link/uart_line.py). */
+void native_wire_baud(uint8_t uart, uint32_t baud);
+
+/* Harness: the power fails when the EEPROM byte after_bytes bytes from now is being
+ * programmed (0: the next one; -1: never): that byte is kept (NATIVE_TEAR_NONE), left
+ * erased (NATIVE_TEAR_ERASED, 0xFF) or half programmed (NATIVE_TEAR_HALF, low nibble
+ * still erased); the rest of the queue is lost and the firmware powers on again. */
+enum { NATIVE_TEAR_NONE = 0, NATIVE_TEAR_ERASED = 1, NATIVE_TEAR_HALF = 2 };
+void native_eeprom_cut(int32_t after_bytes, int mode);
 
 #endif /* SUR_NATIVE_H */

@@ -1,0 +1,1 @@
+"""The wires between the robot's parts: UART bit timing (uart_line)."""
