@@ -375,6 +375,26 @@ class AvrSim:
         if data:
             self._lib.avrs_write_ram(self._core(), addr, data, len(data))
 
+    def inject_hang(self, function: str = "app_poll") -> None:
+        """Harness: the next call of function never returns (its first instruction becomes
+        `rjmp .-2`, an endless loop with interrupts as they were): a hung main loop."""
+        sym = self.symbol(function)
+        if sym.space != "flash":
+            raise AvrError(f"{function} is not code ({sym.space})")
+        if self._lib.avrs_write_flash(self._core(), sym.address, b"\xff\xcf", 2) < 0:
+            raise AvrError(f"cannot patch {function} at 0x{sym.address:x}")
+
+    def bootloader_clears_mcusr(self, on: bool = True) -> None:
+        """Harness: from the next reset on, MCUSR reads 0 when the application starts, as
+        the Mega's stk500v2 bootloader leaves it (it reads and clears MCUSR itself)."""
+        self._lib.avrs_set_bootloader_clears_mcusr(self._core(), 1 if on else 0)
+
+    def set_millis(self, ms: int) -> None:
+        """Harness: moves the robot firmware's clock so that hal_millis() reads about ms (to
+        the 20 ms tick; the firmware keeps its tick count in the variable `ticks`)."""
+        sym = self.symbol("ticks")
+        self.write_ram(sym.address, struct.pack("<I", (ms // 20) & 0xFFFFFFFF))
+
     def _stack_region(self) -> tuple[int, int]:
         """[first, last] data addresses between the end of .bss (_end) and __stack."""
         syms = self.symbols()

@@ -147,6 +147,8 @@ struct avrs {
     int running;
     uint64_t deadline;
     uint32_t resets;
+    int bootloader_clears_mcusr;
+    int mcusr_clear_pending;
 
     double pace, anchor_wall;
     uint64_t anchor_cycle;
@@ -322,6 +324,7 @@ static void reset_hook(avr_t *avr)
     if (s->orig_reset)
         s->orig_reset(avr);
     s->resets++;
+    s->mcusr_clear_pending = s->bootloader_clears_mcusr; /* simavr sets WDRF after this hook */
     arm_timers(s);
 }
 
@@ -565,6 +568,10 @@ int avrs_run(avrs_t *s, uint64_t n, double pace)
     int result = AVRS_RUN_DONE;
     housekeeping(s);
     while (avr->cycle < s->deadline) {
+        if (s->mcusr_clear_pending) {
+            avr->data[0x54] = 0; /* MCUSR, as the Mega's stk500v2 bootloader leaves it */
+            s->mcusr_clear_pending = 0;
+        }
         int st = avr_run(avr);
         if (st != cpu_Running && st != cpu_Sleeping) {
             result = AVRS_RUN_HALTED;
@@ -730,6 +737,18 @@ int avrs_write_ram(avrs_t *s, uint32_t addr, const uint8_t *buf, int n)
         return -1;
     ext_begin(s);
     memcpy(s->avr->data + addr, buf, (size_t)n);
+    ext_end(s);
+    return n;
+}
+
+void avrs_set_bootloader_clears_mcusr(avrs_t *s, int on) { s->bootloader_clears_mcusr = on; }
+
+int avrs_write_flash(avrs_t *s, uint32_t addr, const uint8_t *buf, int n)
+{
+    if (n < 0 || (uint64_t)addr + (uint64_t)n > (uint64_t)s->avr->flashend + 1)
+        return -1;
+    ext_begin(s);
+    memcpy(s->avr->flash + addr, buf, (size_t)n);
     ext_end(s);
     return n;
 }

@@ -93,6 +93,13 @@ int avrs_ramend(avrs_t *s);
  * stack region before boot. Not a register write: no I/O callbacks fire. */
 int avrs_write_ram(avrs_t *s, uint32_t addr, const uint8_t *buf, int n);
 /* 1 if the image had a simavr .mmcu section (MCU name and clock). */
+/* Harness: on every reset, MCUSR reads 0 when the application starts, as after the Mega's
+ * bootloader (which reads and clears it). */
+void avrs_set_bootloader_clears_mcusr(avrs_t *s, int on);
+
+/* Harness: overwrites program memory at byte address addr (e.g. to inject a hang). */
+int avrs_write_flash(avrs_t *s, uint32_t addr, const uint8_t *buf, int n);
+
 int avrs_has_mmcu_section(avrs_t *s);
 
 /* GPIOR0 (data address 0x3E) write log: copies up to max (cycle, value)

@@ -243,8 +243,10 @@ class NativeSim:
             line = self._lines.get(self._uart(i))
             if line is not None:
                 line.rx_baud = self.uart_baud(i)
-                data = line.carry(data)
-            n = self._lib.native_feed(self._uart(i), data, len(data))
+                data, fe = line.carry_fe(data)
+                n = self._lib.native_feed_fe(i, data, fe, len(data))
+            else:
+                n = self._lib.native_feed(self._uart(i), data, len(data))
         if n != len(data):
             raise NativeError(f"UART{i} wire full: took {n} of {len(data)} bytes")
 

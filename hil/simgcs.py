@@ -93,8 +93,11 @@ class SimGcs:
     def download(self, timeout_s: float = 2.0) -> list[tuple]:
         """The stored mission as [(seq, frame, command, p1, p2, p3, p4, x, y, z, autocontinue)]."""
         self.drain()
-        self.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0))
-        c = self.recv("MISSION_COUNT", timeout_s)
+        for _ in range(3):  # as a real GCS: the request again when the answer does not come
+            self.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0))
+            c = self.recv("MISSION_COUNT", timeout_s / 3)
+            if c is not None:
+                break
         assert c is not None, "no MISSION_COUNT"
         out = []
         for seq in range(c.count):

@@ -51,3 +51,19 @@ def test_a_100_item_upload_keeps_the_loop_far_from_its_budget(avr_robot):
     assert max(d for _, d in spans) <= 20_000
     gaps = [b - a for a, b in zip(starts, starts[1:])]
     assert max(gaps) <= STEP_BUDGET + 5000  # no tick delayed by message handling
+
+
+def test_app_poll_is_timed_too_and_stays_short_during_upload_and_download(avr_robot):
+    """GPIOR0 3/4 bracket each app_poll. hal_eeprom_read waits for the byte being programmed
+    (at most one 3.4 ms byte time, 54400 cycles): a download served while a commit is still
+    programming can meet that wait; everything else is short."""
+    gcs = SimGcs(avr_robot)
+    avr_robot.markers()
+    gcs.upload([(1.0, 1.0, 0.3)] * 40)
+    gcs.download()
+    marks = avr_robot.markers()
+    polls = [d for _, d in marker_spans(marks, start=3, end=4)]
+    assert len(polls) > 100
+    polls.sort()
+    assert polls[len(polls) // 2] <= 2_000
+    assert polls[-1] <= 54_400 + 20_000  # one EEPROM byte time plus a frame's handling

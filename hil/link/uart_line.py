@@ -81,6 +81,18 @@ class UartLine:
             self.framing_errors += 1
         return data, fe
 
+    def carry_fe(self, data: bytes) -> tuple[bytes, bytes]:
+        """(bytes received, one framing-error flag 0/1 per received byte)."""
+        if self.tx_baud == self.rx_baud:
+            return bytes(data), bytes(len(data))
+        out, fes = bytearray(), bytearray()
+        for b in data:
+            v, fe = self.byte(b)
+            if v is not None:
+                out.append(v)
+                fes.append(1 if fe else 0)
+        return bytes(out), bytes(fes)
+
     def carry(self, data: bytes) -> bytes:
         """What the receiver gets for data sent (lost bytes left out, framing errors kept)."""
         if self.tx_baud == self.rx_baud:

@@ -63,7 +63,7 @@ void boot_early(void)
 }
 
 /* The watchdog runs in interrupt-and-reset mode: a first time-out (the loop missed
- * WDT_TIMEOUT) raises this interrupt, which marks the cause; the hardware then clears WDIE,
+ * its 64 ms time-out) raises this interrupt, which marks the cause; the hardware then clears WDIE,
  * and the next time-out resets. A hang with interrupts off skips the mark, not the reset. */
 ISR(WDT_vect)
 {
@@ -136,15 +136,16 @@ static void reset_cause_init(void)
     reset_mark = MARK_RUNNING;
 }
 
-/* The watchdog at WDT_TIMEOUT in interrupt-and-reset mode (see WDT_vect): a hang resets
- * within two time-outs, 2 x 120 ms. */
+/* The watchdog at 8K cycles of its 128 kHz oscillator (64 ms) in interrupt-and-reset mode
+ * (see WDT_vect): a hang resets within two time-outs, 128 ms; the loop feeds it at least
+ * every 20 ms. */
 static void watchdog_arm(void)
 {
     wdt_reset();
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
     {
         WDTCSR = _BV(WDCE) | _BV(WDE);
-        WDTCSR = _BV(WDIE) | _BV(WDE) | _BV(WDP1) | _BV(WDP0); /* 128 kHz / 16k = 125 ms (datasheet: 0.125 s) */
+        WDTCSR = _BV(WDIE) | _BV(WDE) | _BV(WDP1); /* 8K cycles: 64 ms */
     }
 }
 

@@ -30,6 +30,7 @@ typedef struct {
 } nuart_t;
 
 static uint8_t win[HAL_UART_COUNT][WIRE_LEN], wout[HAL_UART_COUNT][WIRE_LEN];
+static uint8_t win_fe[HAL_UART_COUNT][WIRE_LEN]; /* framing error of the byte at the same place */
 static uint8_t rxb0[128], txb0[256], rxb1[128], txb1[32], rxb2[64], txb2[16]; /* the AVR port's sizes */
 static nuart_t uarts[HAL_UART_COUNT];
 
@@ -256,6 +257,9 @@ void native_run_us(uint32_t us)
         for (int i = 0; i < HAL_UART_COUNT; i++) {
             nuart_t *u = &uarts[i];
             if (u->rx_due_ns && u->rx_due_ns <= now_ns) {
+                if (win_fe[i][u->wire_in.tail & (u->wire_in.size - 1u)]) {
+                    u->lost++; /* FE, counted as the AVR port's RX interrupt counts it */
+                }
                 uint8_t c = fifo_get(&u->wire_in);
                 if (fifo_free(&u->rx) > 1u) {
                     fifo_put(&u->rx, c);
@@ -311,16 +315,23 @@ void native_run_us(uint32_t us)
     }
 }
 
-size_t native_feed(uint8_t uart, const uint8_t *buf, size_t n)
+size_t native_feed_fe(uint8_t uart, const uint8_t *buf, const uint8_t *fe, size_t n)
 {
     if (uart >= HAL_UART_COUNT) {
         return 0;
     }
+    fifo_t *w = &uarts[uart].wire_in;
     size_t k = 0;
-    while (k < n && fifo_free(&uarts[uart].wire_in)) {
-        fifo_put(&uarts[uart].wire_in, buf[k++]);
+    while (k < n && fifo_free(w)) {
+        win_fe[uart][w->head & (w->size - 1u)] = fe ? (fe[k] != 0) : 0;
+        fifo_put(w, buf[k++]);
     }
     return k;
+}
+
+size_t native_feed(uint8_t uart, const uint8_t *buf, size_t n)
+{
+    return native_feed_fe(uart, buf, NULL, n);
 }
 
 size_t native_take(uint8_t uart, uint8_t *buf, size_t max)

@@ -29,6 +29,10 @@ void native_run_us(uint32_t us);
  * (its buffer holds 16 KiB). */
 size_t native_feed(uint8_t uart, const uint8_t *buf, size_t n);
 
+/* The same with a framing-error flag per byte (fe[i] != 0: the stop bit read low; the byte
+ * is delivered and counted lost, as the AVR port's RX interrupt does); fe may be NULL. */
+size_t native_feed_fe(uint8_t uart, const uint8_t *buf, const uint8_t *fe, size_t n);
+
 /* Bytes the robot has sent on uart since the last call, up to max. */
 size_t native_take(uint8_t uart, uint8_t *buf, size_t max);
 
