@@ -38,3 +38,15 @@ def test_lkh_reference_equals_held_karp_on_ten_targets():
     for seed in range(3):
         problem = Problem.from_targets(random_targets(10, np.random.default_rng(40 + seed)))
         assert lkh(problem)[0] == pytest.approx(held_karp(problem)[1], rel=1e-9)
+
+
+def test_ablation_variants_run_what_their_labels_say():
+    from sur.plan.bench import ablation_variants
+
+    v = dict(ablation_variants())
+    fixed5 = v["fixed alpha 1, beta 5"]
+    assert (fixed5.alpha0, fixed5.alpha1, fixed5.beta0, fixed5.beta1) == (1.0, 1.0, 5.0, 5.0)
+    fixed2 = v["fixed alpha 1, beta 2"]
+    assert (fixed2.alpha0, fixed2.alpha1, fixed2.beta0, fixed2.beta1) == (1.0, 1.0, 2.0, 2.0)
+    full = v["improved-aco (all five)"]
+    assert (full.alpha0, full.alpha1, full.beta0, full.beta1) == (1.0, 2.0, 6.0, 4.0)

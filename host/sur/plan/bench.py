@@ -196,7 +196,7 @@ def ablation_variants():
     return [
         ("improved-aco (all five)", full),
         ("fixed rho = 0.5 (no eq. 14)", ImprovedACOParams(rho_min=full.rho)),
-        ("fixed alpha 1, beta 5", ImprovedACOParams(alpha1=full.alpha0, beta1=full.beta0)),
+        ("fixed alpha 1, beta 5", ImprovedACOParams(alpha0=1.0, alpha1=1.0, beta0=5.0, beta1=5.0)),
         ("fixed alpha 1, beta 2", ImprovedACOParams(alpha0=1.0, alpha1=1.0, beta0=2.0, beta1=2.0)),
         ("no PSO-trained pheromone", ImprovedACOParams(pso=PSOParams(particles=0, iterations=0))),
         ("every elite ant deposits (no eq. 18 draw)", ImprovedACOParams(probabilistic_deposit=False)),
