@@ -1,11 +1,18 @@
 """The ``sur`` command: a thin layer over the library (sur.mission, sur.link, sur.wpl, sur.plan).
 
-    sur upload MISSION --port URL [--baud 115200] [--timeout S] [--retries N]
+    sur upload MISSION --port URL [--baud 115200] [--timeout S] [--retries N] [--no-reset]
     sur download --port URL -o MISSION
     sur clear --port URL
+    sur arm | disarm | start --port URL         COMMAND_LONG, waits for the COMMAND_ACK
+    sur stop --port URL [--disarm]              hold (MAV_CMD_DO_PAUSE_CONTINUE 0), then disarm
+    sur monitor --port URL [--tlog FILE] [--duration S] [--reset]
     sur plan ... / sur bench planners ...      (from sur.plan.cli)
 
 URL is anything pyserial's ``serial_for_url`` opens: /dev/ttyUSB0, /dev/pts/N, socket://host:port.
+upload, download and clear open the port as pyserial does by default (DTR raised: a Mega
+resets); arm, disarm, start, stop and monitor open it with DTR and RTS low (``--no-reset``),
+and every command takes ``--reset`` / ``--no-reset``. With --no-reset on a real serial
+device, a robot that rebooted anyway (a Linux tty open raises DTR) is reported on stderr.
 Every expected failure is a :class:`~sur.errors.SurError`, caught once in :func:`main`, printed
 as ``sur: message`` on stderr, and turned into its exit code.
 """
@@ -17,12 +24,26 @@ import functools
 import os
 import sys
 
-from . import mission, wpl
-from .errors import InputFileError, SurError, UsageError
+from . import command, mission, monitor, wpl
+from .errors import InputFileError, LinkTimeout, SurError, UsageError
 from .link import DEFAULT_BAUD, Link
 from .plan import cli as plan_cli
 
 PROG = "sur"
+
+
+def warn(text: str) -> None:
+    print(f"{PROG}: warning: {text}", file=sys.stderr, flush=True)
+
+
+REBOOT_HINT = ("the OS raised DTR when it opened the port; see README, 'Connecting without a reset', "
+               "for the hardware fix")
+
+
+def reboot_warning(info) -> str:
+    up = info.uptime_at_open_s
+    when = f"it booted {-up:.1f} s after the port opened" if up <= 0 else f"it had been up {up:.1f} s"
+    return f"the robot rebooted when the port opened ({when}; reset cause: {info.cause}); {REBOOT_HINT}"
 
 
 class Session:
@@ -30,12 +51,34 @@ class Session:
 
     def __init__(self):
         self.link: Link | None = None
+        self.tlog: monitor.Tlog | None = None
+        self.boot_checked = False
 
-    def open(self, args) -> Link:
-        self.link = Link(args.port, baudrate=args.baud)
+    def open(self, args, heartbeat_timeout_s: float | None = None) -> Link:
+        """Open the port. With --no-reset on a device where DTR applies, also wait for the
+        robot (HEARTBEAT, then SUR_STATUS) and warn when it rebooted anyway."""
+        self.link = Link(args.port, baudrate=args.baud, reset=args.reset)
+        if heartbeat_timeout_s is not None and not self.link.reset and self.link.dtr_applies:
+            self.link.wait_heartbeat(heartbeat_timeout_s)
+            self.check_boot(wait_s=1.5)
         return self.link
 
+    def check_boot(self, wait_s: float = 0.0) -> None:
+        """Warn once when the robot's first SUR_STATUS says it booted as the port opened."""
+        link = self.link
+        if self.boot_checked or link is None or link.reset or not link.dtr_applies:
+            return
+        info = link.boot_info(wait_s)
+        if info is None:
+            return
+        self.boot_checked = True
+        if info.fresh:
+            warn(reboot_warning(info))
+
     def close(self) -> None:
+        if self.tlog is not None:
+            self.tlog.close()
+            self.tlog = None
         if self.link is not None:
             self.link.close()
             self.link = None
@@ -68,13 +111,26 @@ class ProgressBar:
             self.stream.flush()
 
 
-def _transfer_args(p: argparse.ArgumentParser) -> None:
+def _port_args(p: argparse.ArgumentParser, reset: bool) -> None:
     p.add_argument("--port", required=True, metavar="URL",
                    help="serial port or pyserial URL (/dev/ttyUSB0, /dev/pts/N, socket://host:port)")
     p.add_argument("--baud", type=int, default=DEFAULT_BAUD, help="baud rate (default %(default)s)")
-    p.add_argument("--timeout", type=_positive, default=mission.TIMEOUT_S, metavar="S",
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--reset", dest="reset", action="store_true",
+                   help="open the port with DTR raised, which resets an Arduino Mega"
+                        + (" (default)" if reset else ""))
+    g.add_argument("--no-reset", dest="reset", action="store_false",
+                   help="open the port with DTR and RTS low, so the robot keeps running where the OS "
+                        "and adapter allow it (warns when it rebooted anyway)" + ("" if reset else " (default)"))
+    p.set_defaults(reset=reset)
+
+
+def _transfer_args(p: argparse.ArgumentParser, timeout_s: float = mission.TIMEOUT_S,
+                   retries: int = mission.RETRIES, reset: bool = True) -> None:
+    _port_args(p, reset)
+    p.add_argument("--timeout", type=_positive, default=timeout_s, metavar="S",
                    help="seconds to wait for each answer before resending (default %(default)s)")
-    p.add_argument("--retries", type=_nonneg_int, default=mission.RETRIES, metavar="N",
+    p.add_argument("--retries", type=_nonneg_int, default=retries, metavar="N",
                    help="resends after a timeout (default %(default)s)")
     p.add_argument("--heartbeat-timeout", type=_positive, default=None, metavar="S",
                    help="seconds to wait for the robot's first HEARTBEAT (it sends one a second; "
@@ -111,7 +167,7 @@ def _timing(args) -> dict:
 # ---------------------------------------------------------------------- commands
 def do_upload(args, session: Session) -> int:
     items = wpl.read(args.mission)  # a bad file fails before the port is touched
-    link = session.open(args)
+    link = session.open(args, _timing(args)["heartbeat_timeout_s"])
     bar = ProgressBar("upload")
     try:
         mission.upload(link, items, progress=bar, **_timing(args))
@@ -121,14 +177,23 @@ def do_upload(args, session: Session) -> int:
     return 0
 
 
-def do_download(args, session: Session) -> int:
-    out = os.path.abspath(args.output)
+def check_output(path: str) -> None:
+    """Fail before any transfer when ``path`` cannot be written as a new or replaced file."""
+    out = os.path.abspath(path)
     folder = os.path.dirname(out)
+    if os.path.isdir(out):
+        raise InputFileError(f"{path}: cannot write: it is a folder (give a file name, e.g. {os.path.join(path, 'mission.waypoints')})")
     if not os.path.isdir(folder):
-        raise InputFileError(f"{args.output}: cannot write: no such folder {folder}")
-    if not os.access(folder, os.W_OK):
-        raise InputFileError(f"{args.output}: cannot write: permission denied on {folder}")
-    link = session.open(args)
+        raise InputFileError(f"{path}: cannot write: no such folder {folder}")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputFileError(f"{path}: cannot write: permission denied on {folder}")
+    if os.path.exists(out) and not os.access(out, os.W_OK):
+        raise InputFileError(f"{path}: cannot write: the file is read-only")
+
+
+def do_download(args, session: Session) -> int:
+    check_output(args.output)
+    link = session.open(args, _timing(args)["heartbeat_timeout_s"])
     bar = ProgressBar("download")
     try:
         items = mission.download(link, progress=bar, **_timing(args))
@@ -143,10 +208,113 @@ def do_download(args, session: Session) -> int:
 
 
 def do_clear(args, session: Session) -> int:
-    link = session.open(args)
+    link = session.open(args, _timing(args)["heartbeat_timeout_s"])
     mission.clear(link, **_timing(args))
     print(f"cleared the mission of system {link.target_system} on {args.port}")
     return 0
+
+
+def _command_timing(args) -> dict:
+    t = _timing(args)
+    return dict(timeout_s=t["timeout_s"], retries=t["retries"], heartbeat_timeout_s=t["heartbeat_timeout_s"])
+
+
+def _report_command(res) -> None:
+    print(f"{res.command_name}: {res.result_name}")
+    for t in res.texts:
+        print(f"  robot says: {t}")
+
+
+def _do_command(fn, args, session: Session) -> int:
+    link = session.open(args, _timing(args)["heartbeat_timeout_s"])
+    res = fn(link, **_command_timing(args))
+    session.check_boot()
+    if res.accepted:
+        _report_command(res)
+    command.check(res)
+    return 0
+
+
+def do_arm(args, session: Session) -> int:
+    return _do_command(command.arm, args, session)
+
+
+def do_disarm(args, session: Session) -> int:
+    return _do_command(command.disarm, args, session)
+
+
+def do_start(args, session: Session) -> int:
+    return _do_command(command.start, args, session)
+
+
+def do_stop(args, session: Session) -> int:
+    """Hold; with --disarm, disarm afterwards whatever the hold's answer (a robot that was not
+    swimming refuses the hold), and succeed when the disarm is accepted."""
+    link = session.open(args, _timing(args)["heartbeat_timeout_s"])
+    held = command.hold(link, **_command_timing(args))
+    session.check_boot()
+    if not args.disarm:
+        if held.accepted:
+            _report_command(held)
+        command.check(held)
+        return 0
+    _report_command(held)
+    off = command.disarm(link, **_command_timing(args))
+    if off.accepted:
+        _report_command(off)
+    command.check(off)
+    return 0
+
+
+def _command_parser(p):
+    _transfer_args(p, timeout_s=command.TIMEOUT_S, retries=command.RETRIES, reset=False)
+
+
+def _stop_parser(p):
+    _command_parser(p)
+    p.add_argument("--disarm", action="store_true",
+                   help="disarm after the hold (thrusters off), even when the robot refused the hold")
+
+
+def do_monitor(args, session: Session) -> int:
+    if args.tlog:
+        check_output(args.tlog)
+    link = session.open(args)
+    if args.tlog:
+        session.tlog = monitor.Tlog(args.tlog)
+        link.add_listener(session.tlog.write)
+    state = monitor.MonitorState(link.dialect)
+    tty = sys.stdout.isatty()
+    shown = {"lines": 0}
+
+    def show(st, now):
+        session.check_boot()
+        if tty:
+            text = st.render(now)
+            up = f"\x1b[{shown['lines']}F" if shown["lines"] else ""
+            sys.stdout.write(up + "\x1b[J" + text + "\n")
+            shown["lines"] = text.count("\n") + 1
+        else:
+            sys.stdout.write(st.line(now) + "\n")
+        sys.stdout.flush()
+
+    try:
+        monitor.watch(link, state, duration_s=args.duration, refresh_s=0.5 if tty else 1.0, on_refresh=show)
+    except KeyboardInterrupt:
+        pass  # Ctrl-C is how a person ends the monitor
+    if args.tlog:
+        print(f"{PROG}: {session.tlog.packets} packets recorded to {args.tlog}", file=sys.stderr)
+    if "HEARTBEAT" not in state.counts and args.duration is not None:
+        raise LinkTimeout(f"{link.name}: timeout: no HEARTBEAT from the robot within {args.duration:g} s "
+                          f"(is it powered, on this port, at this baud rate?)")
+    return 0
+
+
+def _monitor_parser(p):
+    _port_args(p, reset=False)
+    p.add_argument("--tlog", metavar="FILE", help="record every packet received as a MAVProxy-style .tlog")
+    p.add_argument("--duration", type=_positive, default=None, metavar="S",
+                   help="stop after S seconds (default: run until Ctrl-C)")
 
 
 def _upload_parser(p):
@@ -165,6 +333,11 @@ COMMANDS = {
     "upload": (do_upload, _upload_parser, "write a mission file to the robot"),
     "download": (do_download, _download_parser, "read the robot's mission into a file"),
     "clear": (do_clear, _transfer_args, "erase the robot's mission"),
+    "arm": (do_arm, _command_parser, "arm the robot (MAV_CMD_COMPONENT_ARM_DISARM 1)"),
+    "disarm": (do_disarm, _command_parser, "disarm the robot: thrusters off (MAV_CMD_COMPONENT_ARM_DISARM 0)"),
+    "start": (do_start, _command_parser, "start the stored mission (MAV_CMD_MISSION_START)"),
+    "stop": (do_stop, _stop_parser, "hold position and depth (MAV_CMD_DO_PAUSE_CONTINUE 0)"),
+    "monitor": (do_monitor, _monitor_parser, "live telemetry view; sends nothing to the robot"),
 }
 
 

@@ -44,3 +44,13 @@ class MissionRejected(SurError):
         super().__init__(message)
         self.result_name = result_name
         self.seq = seq
+
+
+class CommandRejected(SurError):
+    """The robot answered a COMMAND_LONG with a MAV_RESULT other than MAV_RESULT_ACCEPTED."""
+
+    exit_code = 7
+
+    def __init__(self, message, result=None):
+        super().__init__(message)
+        self.result = result  # the sur.command.CommandResult

@@ -7,16 +7,28 @@
 
 We are a ground station: system id 255, component id 190 (MAV_COMP_ID_MISSIONPLANNER).
 Every message from our own system id is ignored, so the echo of ``loop://`` or of a
-half-duplex adapter never passes for an answer, and so is any message addressed
-(``target_system``) to another system. The link never prints; it raises
+half-duplex adapter never passes for an answer, and so is any message addressed to another
+system (``target_system`` neither 0 nor ours) or to another component of ours
+(``target_component`` neither 0 nor ours). The link never prints; it raises
 :class:`~sur.errors.LinkError` when the port fails and returns ``None`` from :meth:`recv`
 when nothing matching arrived in time.
+
+Opening without a reset: an Arduino Mega resets when its USB port's DTR line is raised
+(the 16U2 drives RESET through a 100 nF capacitor). ``Link(url, reset=False)`` configures
+the port with DTR and RTS low *before* it is opened, which pyserial applies at open; that
+is enough on Windows and on adapters whose driver leaves the lines alone, but a Linux tty
+open raises DTR and RTS itself before user space can clear them, so the board may still
+reset. :meth:`Link.boot_info` tells afterwards, from the robot's SUR_STATUS
+(``time_boot_ms``, ``reset_cause``), whether it booted when the port opened.
 """
 
 from __future__ import annotations
 
 import collections
+import os
+import stat
 import time
+from dataclasses import dataclass
 from types import ModuleType
 from typing import Callable, Iterable
 
@@ -29,6 +41,46 @@ GCS_SYSID = 255
 GCS_COMPID = 190  # MAV_COMP_ID_MISSIONPLANNER
 DEFAULT_BAUD = 115200
 READ_SLICE_S = 0.02  # how long one serial read may block while waiting for an answer
+FRESH_BOOT_S = 1.0  # a robot up less than this when the port opened booted because it opened
+
+#: SUR_STATUS.reset_cause bits (the ATmega2560's MCUSR flags)
+RESET_CAUSES = ((0, "power-on"), (1, "external reset (RESET pin: DTR or the reset button)"),
+                (2, "brown-out"), (3, "watchdog"))
+
+
+def dtr_applies(url: str) -> bool:
+    """True when ``url`` is a plain serial device whose DTR line can reset a board: not a
+    pyserial URL (``loop://``, ``socket://``, ...) and not a pseudo-terminal (/dev/pts/N)."""
+    if "://" in url:
+        return False
+    real = os.path.realpath(url)
+    if real.startswith("/dev/pts/") or real == "/dev/ptmx":
+        return False
+    try:
+        st = os.stat(real)
+    except OSError:
+        return True  # e.g. COM3 on Windows
+    if stat.S_ISCHR(st.st_mode) and 136 <= os.major(st.st_rdev) <= 143:  # Unix98 pty slaves
+        return False
+    return True
+
+
+@dataclass(frozen=True)
+class BootInfo:
+    """What the robot's first SUR_STATUS after opening says about its last boot."""
+
+    uptime_at_open_s: float  #: the robot's time since boot when the port opened (< 0: booted after)
+    reset_cause: int  #: SUR_STATUS.reset_cause (MCUSR bits)
+
+    @property
+    def fresh(self) -> bool:
+        """The robot booted when (or just before) the port was opened."""
+        return self.uptime_at_open_s < FRESH_BOOT_S
+
+    @property
+    def cause(self) -> str:
+        names = [name for bit, name in RESET_CAUSES if self.reset_cause >> bit & 1]
+        return ", ".join(names) if names else f"unknown (reset_cause {self.reset_cause})"
 
 
 class Link:
@@ -38,13 +90,22 @@ class Link:
     the robot (or the caller sets them).
     """
 
-    def __init__(self, url: str, baudrate: int = DEFAULT_BAUD, *, mav: ModuleType | None = None,
-                 sysid: int = GCS_SYSID, compid: int = GCS_COMPID):
+    def __init__(self, url: str, baudrate: int = DEFAULT_BAUD, *, reset: bool = True,
+                 mav: ModuleType | None = None, sysid: int = GCS_SYSID, compid: int = GCS_COMPID):
+        """Open ``url``. With ``reset=False`` DTR and RTS are set low before the port is
+        opened (see the module docstring for what that can and cannot prevent)."""
         try:
-            ser = serial.serial_for_url(url, baudrate=baudrate, timeout=READ_SLICE_S, write_timeout=2.0)
+            ser = serial.serial_for_url(url, baudrate=baudrate, timeout=READ_SLICE_S, write_timeout=2.0,
+                                        do_not_open=True)
+            if not reset:
+                ser.dtr = False
+                ser.rts = False
+            ser.open()
         except (serial.SerialException, OSError, ValueError) as e:
             raise LinkError(_open_error(url, e)) from None
         self._setup(ser, url, mav, sysid, compid)
+        self.reset = reset
+        self.dtr_applies = dtr_applies(url)
 
     @classmethod
     def from_serial(cls, ser, *, name: str | None = None, mav: ModuleType | None = None,
@@ -71,6 +132,16 @@ class Link:
         self._pending: collections.deque = collections.deque()
         self.bytes_in = 0
         self.bytes_out = 0
+        self.reset = True
+        self.dtr_applies = False
+        self.opened_at = time.monotonic()
+        self.first_status = None  # (SUR_STATUS, monotonic time) of the robot's first status
+        self._listeners: list[Callable[[object], None]] = []
+
+    def add_listener(self, fn: Callable[[object], None]) -> None:
+        """Call ``fn(msg)`` with every packet parsed from the port (before any filtering,
+        bad data excepted), e.g. to record a .tlog."""
+        self._listeners.append(fn)
 
     # ------------------------------------------------------------------ lifetime
     def close(self) -> None:
@@ -115,8 +186,17 @@ class Link:
             return
         self.bytes_in += len(data)
         msgs = self.mav.parse_buffer(data)
-        if msgs:
-            self._pending.extend(msgs)
+        if not msgs:
+            return
+        now = time.monotonic()
+        for msg in msgs:
+            if msg.get_type() == "BAD_DATA":
+                continue
+            for fn in self._listeners:
+                fn(msg)
+            if self.first_status is None and msg.get_type() == "SUR_STATUS" and self._from_robot(msg):
+                self.first_status = (msg, now)
+        self._pending.extend(msgs)
 
     def _from_robot(self, msg) -> bool:
         if msg.get_type() == "BAD_DATA":
@@ -129,23 +209,27 @@ class Link:
         to = getattr(msg, "target_system", None)
         if to is not None and to not in (0, self.sysid):
             return False
+        comp = getattr(msg, "target_component", None)
+        if comp is not None and comp not in (0, self.compid):
+            return False
         return True
 
-    def recv(self, types: str | Iterable[str], timeout_s: float,
+    def recv(self, types: str | Iterable[str] | None, timeout_s: float,
              pred: Callable[[object], bool] | None = None):
-        """The first message of one of ``types`` (names like ``"MISSION_ACK"``) from the
-        robot that satisfies ``pred``, or None after ``timeout_s`` seconds.
+        """The first message of one of ``types`` (names like ``"MISSION_ACK"``; None: any)
+        from the robot that satisfies ``pred``, or None after ``timeout_s`` seconds.
 
         Messages that do not match are consumed and dropped.
         """
         if self.ser is None:
             raise LinkError(f"{self.name}: link is closed")
-        wanted = {types} if isinstance(types, str) else set(types)
+        wanted = None if types is None else {types} if isinstance(types, str) else set(types)
         deadline = time.monotonic() + timeout_s
         while True:
             while self._pending:
                 msg = self._pending.popleft()
-                if msg.get_type() in wanted and self._from_robot(msg) and (pred is None or pred(msg)):
+                if (wanted is None or msg.get_type() in wanted) and self._from_robot(msg) \
+                        and (pred is None or pred(msg)):
                     return msg
             if time.monotonic() >= deadline:
                 return None
@@ -163,6 +247,18 @@ class Link:
         self.target_component = hb.get_srcComponent()
         self.heartbeat = hb
         return hb
+
+    def boot_info(self, wait_s: float = 0.0) -> BootInfo | None:
+        """When the robot last booted, relative to our opening of the port, from its first
+        SUR_STATUS; None when none arrived (after waiting up to ``wait_s`` for one; messages
+        other than SUR_STATUS that arrive while waiting are dropped)."""
+        if self.first_status is None and wait_s > 0:
+            self.recv("SUR_STATUS", wait_s)
+        if self.first_status is None:
+            return None
+        msg, t_rx = self.first_status
+        return BootInfo(uptime_at_open_s=msg.time_boot_ms / 1000.0 - (t_rx - self.opened_at),
+                        reset_cause=msg.reset_cause)
 
 
 def _open_error(url: str, e: Exception) -> str:
