@@ -167,3 +167,42 @@ def test_an_unwritable_plot_leaves_no_mission_either(capsys, six, tmp_path):
     assert rc == 1 and "it is a folder" in err
     assert not mission.exists() and blocked.is_dir()
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".sur-plan-")] == []
+
+
+def test_mission_outside_the_work_volume_is_refused_naming_row_and_bound(capsys, tmp_path):
+    # x = 5 m is beyond the pool's 3 m; z = -3 m is above the surface (z is depth, down).
+    targets = _csv(tmp_path / "t.csv", [(1.0, 1.0, 0.3), (5.0, 0.5, 0.3), (2.0, 1.5, -3.0)])
+    mission = tmp_path / "m.wpl"
+    rc, out, err = _run(capsys, "plan", targets, "-o", mission)
+    assert rc == 2
+    assert f"{targets} row 1 (0-based): x = 5 m is beyond WV_X_MAX = 3 m" in err
+    assert f"{targets} row 2 (0-based): z = -3 m is below WV_Z_MIN = 0 m (above the surface)" in err
+    assert err.startswith("sur: 2 point(s) outside the robot's default work volume (x 0..3, y 0..2, z 0..0.6 m")
+    assert "row 0" not in err and out == ""
+    assert not mission.exists()
+    # the start is a mission item too (the last one)
+    ok = _csv(tmp_path / "ok.csv", [(1.0, 1.0, 0.3)])
+    rc, _, err = _run(capsys, "plan", ok, "--start", "0,2.5,0", "-o", mission)
+    assert rc == 2 and "--start: y = 2.5 m is beyond WV_Y_MAX = 2 m" in err
+    assert not mission.exists()
+
+
+def test_force_writes_the_mission_and_warns_per_offending_target(capsys, tmp_path):
+    targets = _csv(tmp_path / "t.csv", [(1.0, 1.0, 0.3), (5.0, 0.5, 0.3), (2.0, 1.5, -3.0)])
+    mission = tmp_path / "m.wpl"
+    rc, out, err = _run(capsys, "plan", targets, "-o", mission, "--force")
+    assert rc == 0
+    warnings = [line for line in err.splitlines() if line.startswith("sur: warning: ")]
+    assert warnings == [
+        f"sur: warning: {targets} row 1 (0-based): x = 5 m is beyond WV_X_MAX = 3 m; written anyway (--force)",
+        f"sur: warning: {targets} row 2 (0-based): z = -3 m is below WV_Z_MIN = 0 m (above the surface); "
+        "written anyway (--force)"]
+    pts = sorted((it.x, it.y, it.z) for it in wpl.read(mission))
+    assert pts == [(0.0, 0.0, 0.0), (1.0, 1.0, 0.3), (2.0, 1.5, -3.0), (5.0, 0.5, 0.3)]
+
+
+def test_planning_without_a_mission_takes_points_anywhere(capsys, tmp_path):
+    targets = _csv(tmp_path / "t.csv", [(5.0, 0.5, 0.3), (2.0, 1.5, -3.0)])
+    rc, out, err = _run(capsys, "plan", targets, "--json")
+    assert rc == 0 and err == ""
+    assert json.loads(out)["n_targets"] == 2

@@ -20,7 +20,7 @@ from . import ALGORITHMS, plan
 from .problem import Problem, parse_point, read_targets
 
 from ..fileio import write_all_or_nothing
-from ..limits import MISSION_CAPACITY  # the targets in visiting order, then the start
+from ..limits import MISSION_CAPACITY, WORK_VOLUME_M, outside_work_volume
 
 
 def register(subparsers) -> None:
@@ -35,7 +35,12 @@ def register(subparsers) -> None:
     p.add_argument("--start", default="0,0,0", metavar="X,Y,Z", help="start and end point in W, metres (default 0,0,0)")
     p.add_argument("--no-local-search", dest="local_search", action="store_false",
                    help="no 2-opt/Or-opt (the paper's algorithm as published)")
-    p.add_argument("-o", "--output", metavar="MISSION", help="write the tour as a QGC WPL 110 mission")
+    p.add_argument("-o", "--output", metavar="MISSION",
+                   help="write the tour as a QGC WPL 110 mission (every target and the start must lie in "
+                        "the robot's default work volume, x 0..3, y 0..2, z 0..0.6 m)")
+    p.add_argument("--force", action="store_true",
+                   help="with -o: write the mission even with points outside the default work volume "
+                        "(a warning for each; for a robot whose WV_* parameters allow them)")
     p.add_argument("--plot", metavar="TOUR.png", help="draw the tour in 3D")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_plan)
@@ -88,6 +93,25 @@ def _check_writable(path: str, what: str) -> None:
         raise UsageError(f"{what} {path}: folder {d} does not exist")
 
 
+def _check_volume(targets, start, name: str, force: bool) -> None:
+    """Refuse (UsageError) points of the mission outside the firmware's default work volume;
+    with ``force``, warn on stderr for each instead."""
+    bad = [(f"{name} row {i} (0-based)", why) for i, t in enumerate(targets) for why in outside_work_volume(t)]
+    bad += [("--start", why) for why in outside_work_volume(start)]
+    if not bad:
+        return
+    vol = ", ".join(f"{a} {lo:g}..{hi:g}" for a, (lo, hi) in WORK_VOLUME_M.items())
+    if force:
+        for where, why in bad:
+            print(f"sur: warning: {where}: {why}; written anyway (--force)", file=sys.stderr)
+        return
+    lines = "; ".join(f"{where}: {why}" for where, why in bad[:5])
+    more = f" (and {len(bad) - 5} more)" if len(bad) > 5 else ""
+    raise UsageError(f"{len(bad)} point(s) outside the robot's default work volume ({vol} m; z down, "
+                     f"0 at the surface), which it would reject: {lines}{more}; "
+                     f"--force writes the mission anyway")
+
+
 def cmd_plan(args) -> int:
     from .. import wpl
 
@@ -105,6 +129,8 @@ def cmd_plan(args) -> int:
         raise UsageError(f"{args.targets}: {n} targets do not fit a mission of {MISSION_CAPACITY} items "
                          f"(the targets and the return to the start: at most {MISSION_CAPACITY - 1} targets); "
                          f"plan without -o to see the tour")
+    if args.output:
+        _check_volume(targets, start, args.targets, args.force)
     if args.algo == "exact":
         from .exact import MAX_TARGETS
         if n > MAX_TARGETS:
