@@ -273,10 +273,29 @@ def test_download_silent_robot_writes_no_file(capsys, tmp_path, peer_factory):
 def test_download_into_missing_folder_fails_before_opening_the_port(capsys, tmp_path, peer_factory):
     robot = peer_factory()
     rc, out, err = run(capsys, "download", "--port", robot.path, "-o", str(tmp_path / "no" / "m.txt"))
-    assert rc == 3
-    assert f"cannot write: no such folder {tmp_path / 'no'}" in err
+    assert rc == 2
+    assert err == f"sur: {tmp_path / 'no' / 'm.txt'}: cannot write: no such folder {tmp_path / 'no'}\n"
     time.sleep(0.05)
     assert robot.rx_bytes == 0
+
+
+@pytest.mark.parametrize("where, cause", [
+    ("DIR", ": cannot write: it is a folder (give a file name, e.g. DIR/mission.waypoints)"),
+    ("FILE/m.waypoints", ": cannot write: no such folder FILE"),  # the 'folder' is a file
+    ("/proc/m.waypoints", ": cannot write in /proc: "),  # nobody creates files there, not even root
+])
+def test_download_to_an_unusable_output_exits_2_before_any_transfer(capsys, tmp_path, peer_factory, where, cause):
+    robot = peer_factory()
+    (tmp_path / "f").write_text("x")
+    sub = {"DIR": str(tmp_path), "FILE": str(tmp_path / "f")}
+    path = where.replace("DIR", sub["DIR"]).replace("FILE", sub["FILE"])
+    rc, out, err = run(capsys, "download", "--port", robot.path, "-o", path)
+    assert rc == 2
+    assert err.startswith(f"sur: {path}" + cause.replace("DIR", sub["DIR"]).replace("FILE", sub["FILE"]))
+    assert out == ""
+    time.sleep(0.05)
+    assert robot.rx_bytes == 0  # the port was never written: no transfer started
+    assert sorted(os.listdir(tmp_path)) == ["f"]  # no probe or temporary file left
 
 
 def test_clear_refused_names_the_result(capsys, peer_factory):
@@ -413,3 +432,182 @@ def test_help_lists_the_transfer_commands_and_the_planner_ones(capsys):
     listed = [line.split()[0] for line in out.splitlines() if line.startswith("    ") and line.split()]
     assert listed[:3] == ["upload", "download", "clear"]
     assert {"plan", "bench"} <= set(listed)
+
+
+# ---------------------------------------------------------------------- opening without a reset
+class _OpenSpy:
+    """Records dtr, rts and is_open of every serial object at the moment open() is called."""
+
+    def __init__(self, monkeypatch, cls):
+        self.seen = []
+        real = cls.open
+
+        def spy(ser):
+            self.seen.append((type(ser).__name__, ser.is_open, ser.dtr, ser.rts))
+            return real(ser)
+
+        monkeypatch.setattr(cls, "open", spy)
+
+
+def test_no_reset_sets_dtr_and_rts_low_before_open_on_loop_and_on_a_pty(monkeypatch, peer_factory):
+    import serial
+    from serial.urlhandler import protocol_loop
+
+    loop_spy = _OpenSpy(monkeypatch, protocol_loop.Serial)
+    tty_spy = _OpenSpy(monkeypatch, serial.Serial)
+    with Link("loop://", reset=False) as link:
+        assert (link.reset, link.ser.is_open, link.ser.dtr, link.ser.rts) == (False, True, False, False)
+    with Link("loop://") as link:  # the default: pyserial's, DTR and RTS raised (a Mega resets)
+        assert link.reset is True
+    robot = peer_factory()
+    with Link(robot.path, reset=False) as link:
+        assert link.ser.is_open and (link.ser.dtr, link.ser.rts) == (False, False)
+        assert link.wait_heartbeat(1.0).type == MAV.MAV_TYPE_SUBMARINE  # and the port works
+    assert loop_spy.seen == [("Serial", False, False, False), ("Serial", False, True, True)]
+    assert tty_spy.seen == [("Serial", False, False, False)]
+
+
+def test_no_reset_and_reset_options_reach_the_link(monkeypatch, capsys, tmp_path):
+    opened = []
+    real = Link.__init__
+
+    def record(self, url, baudrate=115200, **kw):
+        opened.append(kw.get("reset", True))
+        real(self, url, baudrate, **kw)
+
+    monkeypatch.setattr(Link, "__init__", record)
+    for argv in (["clear"], ["clear", "--no-reset"], ["arm"], ["arm", "--reset"], ["stop", "--disarm"],
+                 ["monitor", "--duration", "0.05"], ["monitor", "--duration", "0.05", "--reset"]):
+        run(capsys, *argv, "--port", "loop://", "--timeout", "0.05", "--retries", "0") \
+            if argv[0] != "monitor" else run(capsys, *argv, "--port", "loop://")
+    # upload/download/clear reset by default, robot commands and the monitor do not
+    assert opened == [True, False, False, True, False, False, True]
+    rc, _, err = run(capsys, "clear", "--port", "loop://", "--reset", "--no-reset")
+    assert rc == 2 and "not allowed with argument" in err
+
+
+def test_dtr_applies_to_serial_devices_not_to_urls_or_ptys(peer_factory):
+    from sur.link import dtr_applies
+
+    robot = peer_factory()
+    assert [dtr_applies(u) for u in ("loop://", "socket://localhost:5760", "spy://loop://", robot.path)] == \
+        [False, False, False, False]
+    assert dtr_applies("/dev/ttyACM0") and dtr_applies("/dev/ttyUSB7") and dtr_applies("COM3")
+
+
+def _status(mav, time_boot_ms, reset_cause):
+    return MAV.MAVLink_sur_status_message(time_boot_ms, 0, 0, 0, 0, 0, 0, 0, 0, 0, reset_cause).pack(mav)
+
+
+def test_boot_info_tells_a_fresh_boot_from_a_robot_that_kept_running():
+    robot = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+    with Link("loop://") as link:
+        assert link.boot_info(0.05) is None  # no SUR_STATUS: nothing to tell
+        link.ser.write(_status(robot, 300, 0b10))  # up 0.3 s, external reset
+        info = link.boot_info(0.5)
+        assert info.fresh and info.reset_cause == 2 and info.cause.startswith("external reset")
+        assert 0.2 < info.uptime_at_open_s <= 0.3
+    with Link("loop://") as link:
+        link.ser.write(_status(robot, 3_600_000, 0b1))  # up an hour, power-on
+        info = link.boot_info(0.5)
+        assert not info.fresh and info.cause == "power-on"
+        assert 3599.5 < info.uptime_at_open_s <= 3600.0
+
+
+def test_reboot_warning_names_the_boot_time_and_cause():
+    from sur.cli import reboot_warning
+    from sur.link import BootInfo
+
+    text = reboot_warning(BootInfo(uptime_at_open_s=-0.9, reset_cause=0b10))
+    assert text.startswith("the robot rebooted when the port opened (it booted 0.9 s after the port opened; "
+                           "reset cause: external reset (RESET pin: DTR or the reset button));")
+    assert "Connecting without a reset" in text
+
+
+# ---------------------------------------------------------------------- target_component
+def test_link_drops_messages_for_another_component_of_ours():
+    robot = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+    with Link("loop://") as link:
+        for comp in (191, 1, 255):  # another component of system 255: not for us
+            link.ser.write(MAV.MAVLink_command_ack_message(400, 0, 0, 0, 255, comp).pack(robot))
+        assert link.recv("COMMAND_ACK", 0.15) is None
+        for comp in (0, 190):  # broadcast to our system, or to us
+            link.ser.write(MAV.MAVLink_command_ack_message(400, 0, 0, 0, 255, comp).pack(robot))
+        got = [link.recv("COMMAND_ACK", 0.5), link.recv("COMMAND_ACK", 0.5)]
+        assert [m.target_component for m in got] == [0, 190]
+        # messages without a target_component field (HEARTBEAT) are for everyone
+        link.ser.write(MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_SUBMARINE, 0, 0, 0, 0, 3).pack(robot))
+        assert link.recv("HEARTBEAT", 0.5) is not None
+
+
+# ---------------------------------------------------------------------- commands against a scripted robot
+def cmd_ack(result, texts=()):
+    def answer(m):
+        out = [MAV.MAVLink_statustext_message(MAV.MAV_SEVERITY_WARNING, t.encode()) for t in texts]
+        return out + [MAV.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(),
+                                                      m.get_srcComponent())]
+    return answer
+
+
+def test_arm_prints_accepted_and_sends_one_command_long(capsys, peer_factory):
+    robot = peer_factory(script={"COMMAND_LONG": cmd_ack(MAV.MAV_RESULT_ACCEPTED)})
+    rc, out, err = run(capsys, "arm", "--port", robot.path)
+    assert (rc, out, err) == (0, "MAV_CMD_COMPONENT_ARM_DISARM: MAV_RESULT_ACCEPTED\n", "")
+    time.sleep(0.05)
+    cmds = [m for m in robot.received if m.get_type() == "COMMAND_LONG"]
+    assert [(m.command, m.param1, m.confirmation, m.target_system, m.target_component) for m in cmds] == [
+        (MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0, 1, 1)]
+
+
+def test_denied_start_shows_the_robots_statustext_and_exits_7(capsys, peer_factory):
+    robot = peer_factory(script={"COMMAND_LONG": cmd_ack(MAV.MAV_RESULT_DENIED, ["START: no mission stored"])})
+    rc, out, err = run(capsys, "start", "--port", robot.path)
+    assert rc == 7 and out == ""
+    assert err == ("sur: robot refused MAV_CMD_MISSION_START: MAV_RESULT_DENIED; "
+                   "robot says: START: no mission stored\n")
+
+
+def test_silent_robot_gets_the_command_resent_with_counted_confirmation(capsys, peer_factory):
+    robot = peer_factory()  # heartbeats only
+    rc, out, err = run(capsys, "disarm", "--port", robot.path, "--timeout", "0.1", "--retries", "2")
+    assert rc == 5
+    assert "timeout: no COMMAND_ACK for MAV_CMD_COMPONENT_ARM_DISARM from the robot after 3 tries of 0.1 s" in err
+    time.sleep(0.05)
+    cmds = [m for m in robot.received if m.get_type() == "COMMAND_LONG"]
+    assert [(m.confirmation, m.param1) for m in cmds] == [(0, 0.0), (1, 0.0), (2, 0.0)]
+
+
+def test_in_progress_then_accepted_waits_without_resending(capsys, peer_factory):
+    def answer(m):
+        yield MAV.MAVLink_command_ack_message(m.command, MAV.MAV_RESULT_IN_PROGRESS, 50, 0, 255, 190)
+        time.sleep(0.15)  # longer than --timeout: IN_PROGRESS extended the wait to 4 x 0.1 s
+        yield MAV.MAVLink_command_ack_message(m.command, MAV.MAV_RESULT_ACCEPTED, 0, 0, 255, 190)
+
+    robot = peer_factory(script={"COMMAND_LONG": answer})
+    rc, out, _ = run(capsys, "start", "--port", robot.path, "--timeout", "0.1")
+    assert (rc, out) == (0, "MAV_CMD_MISSION_START: MAV_RESULT_ACCEPTED\n")
+    assert robot.types().count("COMMAND_LONG") == 1
+
+
+def test_ack_for_another_command_is_not_the_answer(capsys, peer_factory):
+    wrong = lambda m: [MAV.MAVLink_command_ack_message(m.command + 1, 0, 0, 0, 255, 190)]  # noqa: E731
+    robot = peer_factory(script={"COMMAND_LONG": wrong})
+    rc, _, err = run(capsys, "arm", "--port", robot.path, "--timeout", "0.1", "--retries", "1")
+    assert rc == 5 and "no COMMAND_ACK for MAV_CMD_COMPONENT_ARM_DISARM" in err
+
+
+def test_stop_disarm_disarms_even_when_the_hold_is_refused(capsys, peer_factory):
+    def answer(m):
+        ok = m.command == MAV.MAV_CMD_COMPONENT_ARM_DISARM
+        return cmd_ack(MAV.MAV_RESULT_ACCEPTED if ok else MAV.MAV_RESULT_DENIED)(m)
+
+    robot = peer_factory(script={"COMMAND_LONG": answer})
+    rc, out, err = run(capsys, "stop", "--disarm", "--port", robot.path)
+    assert (rc, err) == (0, "")
+    assert out == ("MAV_CMD_DO_PAUSE_CONTINUE: MAV_RESULT_DENIED\n"
+                   "MAV_CMD_COMPONENT_ARM_DISARM: MAV_RESULT_ACCEPTED\n")
+    time.sleep(0.05)
+    cmds = [(m.command, m.param1) for m in robot.received if m.get_type() == "COMMAND_LONG"]
+    assert cmds == [(MAV.MAV_CMD_DO_PAUSE_CONTINUE, 0.0), (MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)]
+    rc, out, err = run(capsys, "stop", "--port", robot.path)  # without --disarm a refused hold fails
+    assert rc == 7 and err == "sur: robot refused MAV_CMD_DO_PAUSE_CONTINUE: MAV_RESULT_DENIED\n"

@@ -23,6 +23,7 @@ import argparse
 import functools
 import os
 import sys
+import tempfile
 
 from . import command, mission, monitor, wpl
 from .errors import InputFileError, LinkTimeout, SurError, UsageError
@@ -178,17 +179,21 @@ def do_upload(args, session: Session) -> int:
 
 
 def check_output(path: str) -> None:
-    """Fail before any transfer when ``path`` cannot be written as a new or replaced file."""
+    """UsageError before any transfer when ``path`` cannot be written: it is a folder, its
+    folder does not exist, or a file cannot be created there (tried, and removed again)."""
     out = os.path.abspath(path)
     folder = os.path.dirname(out)
     if os.path.isdir(out):
-        raise InputFileError(f"{path}: cannot write: it is a folder (give a file name, e.g. {os.path.join(path, 'mission.waypoints')})")
+        raise UsageError(f"{path}: cannot write: it is a folder (give a file name, "
+                         f"e.g. {os.path.join(path, 'mission.waypoints')})")
     if not os.path.isdir(folder):
-        raise InputFileError(f"{path}: cannot write: no such folder {folder}")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise InputFileError(f"{path}: cannot write: permission denied on {folder}")
-    if os.path.exists(out) and not os.access(out, os.W_OK):
-        raise InputFileError(f"{path}: cannot write: the file is read-only")
+        raise UsageError(f"{path}: cannot write: no such folder {folder}")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".sur-probe-", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise UsageError(f"{path}: cannot write in {folder}: {e.strerror or e}") from None
 
 
 def do_download(args, session: Session) -> int:

@@ -6,7 +6,8 @@
 :func:`command` sends one COMMAND_LONG and waits ``timeout_s`` for the COMMAND_ACK that
 answers it (same command id, addressed to us); on silence it sends it again with
 ``confirmation`` counted up, ``retries`` times, then raises :class:`~sur.errors.LinkTimeout`.
-A MAV_RESULT_IN_PROGRESS ack restarts the wait without resending. Every STATUSTEXT the robot
+A MAV_RESULT_IN_PROGRESS ack (a long-running command) extends the wait for the final ack to
+``(retries + 1) * timeout_s`` from then, without resending. Every STATUSTEXT the robot
 sends from the first send until ``text_linger_s`` after the final ack is kept in the result:
 the firmware names the cause of a refusal that way. :func:`command` returns the
 :class:`CommandResult` whatever the result; :func:`check` raises
@@ -89,7 +90,7 @@ def command(link, cmd, *params: float, timeout_s: float = TIMEOUT_S, retries: in
             if m.get_type() == "STATUSTEXT":
                 texts.append(_text(m))
             elif m.result == mav.MAV_RESULT_IN_PROGRESS:
-                deadline = time.monotonic() + timeout_s
+                deadline = time.monotonic() + timeout_s * (retries + 1)
             else:
                 ack = m
         if ack is not None:
