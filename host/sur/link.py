@@ -80,7 +80,7 @@ class BootInfo:
     @property
     def cause(self) -> str:
         names = [name for bit, name in RESET_CAUSES if self.reset_cause >> bit & 1]
-        return ", ".join(names) if names else f"unknown (reset_cause {self.reset_cause})"
+        return ", ".join(names) if names else f"not recorded (reset_cause {self.reset_cause})"
 
 
 class Link:
