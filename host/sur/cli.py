@@ -347,7 +347,7 @@ COMMANDS = {
 
 
 def build_parser(session: Session) -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=PROG, description="SUR IV host tools: plan, upload and read back missions.")
+    p = argparse.ArgumentParser(prog=PROG, description="SUR IV host tools: plan, upload and read back missions; command and watch the robot.")
     from . import __version__
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
