@@ -611,3 +611,28 @@ def test_stop_disarm_disarms_even_when_the_hold_is_refused(capsys, peer_factory)
     assert cmds == [(MAV.MAV_CMD_DO_PAUSE_CONTINUE, 0.0), (MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)]
     rc, out, err = run(capsys, "stop", "--port", robot.path)  # without --disarm a refused hold fails
     assert rc == 7 and err == "sur: robot refused MAV_CMD_DO_PAUSE_CONTINUE: MAV_RESULT_DENIED\n"
+
+
+def test_monitor_ends_on_ctrl_c_with_exit_0_and_a_complete_tlog(tmp_path, peer_factory):
+    import signal
+
+    robot = peer_factory(hb_period_s=0.05)
+    tlog = tmp_path / "m.tlog"
+    env = dict(os.environ, PYTHONPATH=str(REPO / "host"))
+    p = subprocess.Popen([sys.executable, "-m", "sur", "monitor", "--port", robot.path, "--tlog", str(tlog)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        first = p.stdout.readline()  # the first refresh: the monitor is running
+        second = p.stdout.readline()  # a second later, with heartbeats seen
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=10)
+    finally:
+        p.kill()
+    assert p.returncode == 0
+    assert first.startswith("mode ") and second.startswith("mode IDLE disarmed | ")  # custom_mode 0, base_mode 0
+    assert "packets " in second and int(second.rsplit("packets ", 1)[1].split()[0]) >= 10
+    n = int(err.split()[1])
+    assert err == f"sur: {n} packets recorded to {tlog}\n" and n >= 10
+    data = tlog.read_bytes()
+    assert len(data) == n * (8 + len(MAV.MAVLink_heartbeat_message(12, 0, 0, 0, 0, 3).pack(MAV.MAVLink(None))))
+    assert robot.rx_bytes == 0  # it sent nothing
