@@ -31,12 +31,16 @@ VARIANTS = {
 }
 
 
+PARTS = ROOT / "hil" / "parts"
+
+
 def sources() -> list[Path]:
-    return sorted((FW / "core").glob("*.c")) + [FW / "port" / "native" / "native.c"]
+    """The core, the native port, and the simulated parts it carries (the MS5837 slave)."""
+    return sorted((FW / "core").glob("*.c")) + [FW / "port" / "native" / "native.c", PARTS / "ms5837_slave.c"]
 
 
 def headers() -> list[Path]:
-    return sorted(FW.rglob("*.h")) + [GEN / "c" / "sur" / "mavlink.h"]
+    return sorted(FW.rglob("*.h")) + sorted(PARTS.glob("*.h")) + [GEN / "c" / "sur" / "mavlink.h"]
 
 
 def cdef_text() -> str:
@@ -76,7 +80,7 @@ def build(variant: str = "plain", force: bool = False) -> Path:
     out: Path = v["dir"]
     obj_dir = out / "obj"
     obj_dir.mkdir(parents=True, exist_ok=True)
-    incs = [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}",
+    incs = [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}", f"-I{PARTS}",
             "-isystem", str(GEN / "c"), "-isystem", str(GEN / "c" / "sur")]
     objs = []
     for src in sources():

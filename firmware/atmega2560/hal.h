@@ -93,6 +93,35 @@ int hal_eeprom_write(uint16_t addr, const void *src, uint16_t n);
 uint16_t hal_eeprom_write_free(void);
 uint16_t hal_eeprom_pending(void);
 
+/* ---- TWI (I2C) master, interrupt-driven, one transaction at a time ---- */
+#define HAL_TWI_MAX 4u /* bytes a transaction writes or reads at most */
+enum {
+    HAL_TWI_IDLE = 0, /* nothing started since the last result was taken */
+    HAL_TWI_BUSY = 1, /* in progress */
+    HAL_TWI_DONE = 2, /* finished: rx holds the bytes read */
+    HAL_TWI_NACK = 3, /* the slave did not acknowledge (absent, or busy) */
+};
+
+/* Starts a transaction with the 7-bit address: writes ntx bytes of tx (copied), then, with a
+ * repeated start when ntx > 0, reads nrx bytes (ACK on all but the last), then STOP.
+ * HAL_OK; -HAL_EINVAL for more than HAL_TWI_MAX bytes; -HAL_ENOSPC while one is running. */
+int hal_twi_start(uint8_t addr7, const uint8_t *tx, uint8_t ntx, uint8_t nrx);
+
+/* The state of the transaction (HAL_TWI_*); on DONE copies its nrx bytes into rx. DONE
+ * and NACK are reported once, then the state is IDLE again. */
+uint8_t hal_twi_poll(uint8_t *rx);
+
+/* ---- Actuator pulses: 50 Hz, 1 us resolution ---- */
+enum {
+    HAL_PWM_SERVO0 = 0, /* servos 0..3: the nozzles of water-jets 0..3 */
+    HAL_PWM_MOTOR0 = 4, /* motors 0..3: their ESCs */
+    HAL_PWM_COUNT = 8,
+};
+
+/* Sets the pulse widths (us, clipped to 500..2500; 0 = no pulse); they take effect at the
+ * start of the next 20 ms period, all together. */
+void hal_pwm_write(const uint16_t pulse_us[HAL_PWM_COUNT]);
+
 /* ---- System ---- */
 
 /* Reset cause bits as in the AVR's MCUSR: 1 power-on, 2 external, 4 brown-out, 8 watchdog. */

@@ -55,12 +55,12 @@ static void send_heartbeat(app_t *a)
     if (a->armed) {
         base |= MAV_MODE_FLAG_SAFETY_ARMED;
     }
-    if (a->mode == SUR_MODE_MISSION) {
+    if (a->ctl.mode == SUR_MODE_MISSION) {
         base |= MAV_MODE_FLAG_AUTO_ENABLED;
     }
-    uint8_t status = a->mode == SUR_MODE_FAULT ? MAV_STATE_CRITICAL : (a->armed ? MAV_STATE_ACTIVE : MAV_STATE_STANDBY);
+    uint8_t status = a->ctl.mode == SUR_MODE_FAULT ? MAV_STATE_CRITICAL : (a->armed ? MAV_STATE_ACTIVE : MAV_STATE_STANDBY);
     mavlink_msg_heartbeat_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, MAV_TYPE_SUBMARINE,
-                                    MAV_AUTOPILOT_GENERIC, base, a->mode, status);
+                                    MAV_AUTOPILOT_GENERIC, base, a->ctl.mode, status);
     send(&a->host, &msg);
 }
 
@@ -76,7 +76,7 @@ static void send_status(app_t *a)
     }
     mavlink_msg_sur_status_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, hal_millis(), step,
                                      mstore_count(&a->mission.store), a->mission.current, busy, hal_stack_free(),
-                                     (uint16_t)(lost > 0xFFFFu ? 0xFFFFu : lost), hal_eeprom_pending(), a->mode,
+                                     (uint16_t)(lost > 0xFFFFu ? 0xFFFFu : lost), hal_eeprom_pending(), a->ctl.mode,
                                      SUR_AVOID_STATE_CLEAR, hal_reset_cause());
     send(&a->host, &msg);
 }
@@ -87,9 +87,9 @@ static void send_mission_current(app_t *a)
     mavlink_message_t msg;
     uint16_t n = mstore_count(&a->mission.store);
     uint8_t state = n == 0 ? MISSION_STATE_NO_MISSION
-                  : a->mode == SUR_MODE_MISSION ? MISSION_STATE_ACTIVE
-                  : a->mode == SUR_MODE_HOLD ? MISSION_STATE_PAUSED
-                  : a->mode == SUR_MODE_DONE ? MISSION_STATE_COMPLETE : MISSION_STATE_NOT_STARTED;
+                  : a->ctl.mode == SUR_MODE_MISSION ? MISSION_STATE_ACTIVE
+                  : a->ctl.mode == SUR_MODE_HOLD ? MISSION_STATE_PAUSED
+                  : a->ctl.mode == SUR_MODE_DONE ? MISSION_STATE_COMPLETE : MISSION_STATE_NOT_STARTED;
     mavlink_msg_mission_current_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, a->mission.current, n, state, 0);
     send(&a->host, &msg);
 }
@@ -166,6 +166,54 @@ static void send_command_ack(app_t *a, const mavlink_message_t *req, uint16_t cm
     send(&a->host, &msg);
 }
 
+/* Item seq of the stored mission as guidance takes it. */
+static bool load_item(app_t *a, uint16_t seq, guide_item_t *g)
+{
+    mstore_item_t it;
+    if (mstore_read(&a->mission.store, seq, &it) != HAL_OK) {
+        return false;
+    }
+    g->x = (float)it.x_e4 / 1e4f;
+    g->y = (float)it.y_e4 / 1e4f;
+    g->z = (float)it.z_e4 / 1e4f;
+    g->accept_m = it.accept_mm ? (float)it.accept_mm / 1000.0f : params_get(&a->params, PARAM_WP_RADIUS);
+    bool turns = (it.flags & MSTORE_F_TURNS) != 0;
+    g->turns = turns ? (float)it.hold_cs / 100.0f : 0.0f;
+    g->hold_s = turns ? 0.0f : (float)it.hold_cs / 100.0f;
+    return true;
+}
+
+/* The first item at or after seq that is swum (not the home item), or the count. */
+static uint16_t swimmable(app_t *a, uint16_t seq)
+{
+    return (seq == 0 && mission_is_home(&a->mission, 0)) ? 1u : seq;
+}
+
+static uint8_t start_mission(app_t *a)
+{
+    if (!start_allowed(a)) {
+        return MAV_RESULT_DENIED;
+    }
+    const SUR_FLASH char *why = ctl_start_blocker(&a->ctl, &a->params, hal_millis());
+    if (why != NULL) {
+        send_text(a, MAV_SEVERITY_WARNING, why);
+        return MAV_RESULT_DENIED;
+    }
+    uint16_t seq = swimmable(a, a->mission.current);
+    guide_item_t g;
+    if (seq >= mstore_count(&a->mission.store) || !load_item(a, seq, &g)) {
+        seq = swimmable(a, 0);
+        if (!load_item(a, seq, &g)) {
+            return MAV_RESULT_FAILED;
+        }
+    }
+    a->mission.current = seq;
+    ctl_start(&a->ctl, &a->params, &g, seq);
+    a->host_lost = false;
+    send_mission_current(a);
+    return MAV_RESULT_ACCEPTED;
+}
+
 static uint8_t do_command(app_t *a, const mavlink_command_long_t *c)
 {
     switch (c->command) {
@@ -174,17 +222,13 @@ static uint8_t do_command(app_t *a, const mavlink_command_long_t *c)
             a->armed = true;
         } else if (c->param1 == 0.0f) {
             a->armed = false;
-            a->mode = SUR_MODE_IDLE;
+            ctl_set_mode(&a->ctl, SUR_MODE_IDLE);
         } else {
             return MAV_RESULT_DENIED;
         }
         return MAV_RESULT_ACCEPTED;
     case MAV_CMD_MISSION_START:
-        if (!start_allowed(a)) {
-            return MAV_RESULT_DENIED;
-        }
-        a->mode = SUR_MODE_MISSION;
-        return MAV_RESULT_ACCEPTED;
+        return start_mission(a);
     case MAV_CMD_DO_SET_MISSION_CURRENT: /* param1: seq (-1: keep), param2: 1 resets the mission */
         if (c->param1 != -1.0f) {
             if (!(c->param1 >= 0.0f && c->param1 < 65535.0f) || !set_current(a, (uint16_t)c->param1)) {
@@ -195,12 +239,12 @@ static uint8_t do_command(app_t *a, const mavlink_command_long_t *c)
         }
         return MAV_RESULT_ACCEPTED;
     case MAV_CMD_DO_PAUSE_CONTINUE: /* param1 0: hold, 1: continue */
-        if (c->param1 == 0.0f && a->mode == SUR_MODE_MISSION) {
-            a->mode = SUR_MODE_HOLD;
+        if (c->param1 == 0.0f && a->ctl.mode == SUR_MODE_MISSION) {
+            ctl_set_mode(&a->ctl, SUR_MODE_HOLD);
             return MAV_RESULT_ACCEPTED;
         }
-        if (c->param1 == 1.0f && a->mode == SUR_MODE_HOLD) {
-            a->mode = SUR_MODE_MISSION;
+        if (c->param1 == 1.0f && a->ctl.mode == SUR_MODE_HOLD) {
+            ctl_set_mode(&a->ctl, SUR_MODE_MISSION);
             return MAV_RESULT_ACCEPTED;
         }
         return MAV_RESULT_DENIED;
@@ -231,6 +275,12 @@ static uint8_t do_command(app_t *a, const mavlink_command_long_t *c)
 static void handle_host(app_t *a, const mavlink_message_t *msg)
 {
     switch (msg->msgid) {
+    case MAVLINK_MSG_ID_HEARTBEAT:
+        if (mavlink_msg_heartbeat_get_type(msg) == MAV_TYPE_GCS) {
+            a->gcs_seen = true;
+            a->gcs_hb_ms = hal_millis();
+        }
+        return;
     case MAVLINK_MSG_ID_COMMAND_LONG: {
         mavlink_command_long_t c;
         mavlink_msg_command_long_decode(msg, &c);
@@ -278,6 +328,7 @@ static void handle_host(app_t *a, const mavlink_message_t *msg)
             send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("PARAM_SET rejected: value outside limits"));
         } else {
             (void)params_set(&a->params, (uint8_t)i, s.param_value);
+            ctl_configure(&a->ctl, &a->params);
         }
         send_param(a, (uint8_t)i); /* the value now in force */
         return;
@@ -303,8 +354,9 @@ void app_init(app_t *a)
     link_init(&a->camera, MAV_CHAN_CAMERA, HAL_UART_CAMERA);
     params_init(&a->params, APP_EE_PARAMS);
     mission_init(&a->mission, APP_EE_MISSION);
+    ctl_init(&a->ctl, &a->params, hal_millis());
+    telem_init(&a->telem);
     a->param_stream = PARAM_COUNT;
-    a->mode = SUR_MODE_IDLE;
 }
 
 void app_poll(app_t *a)
@@ -319,12 +371,14 @@ void app_poll(app_t *a)
             a->obstacles++;
         }
     }
-    uint8_t scratch[16];
-    size_t n;
-    while ((n = hal_uart_read(HAL_UART_IMU, scratch, sizeof scratch)) > 0) {
-        a->imu_bytes = (uint16_t)(a->imu_bytes + n);
-    }
+    sense_poll(&a->ctl.sense, hal_millis(), params_get(&a->params, PARAM_IMU_AUTOCFG) >= 0.5f);
     mission_poll(&a->mission, &a->host, hal_millis());
+    if (a->mission.committed) { /* a new mission: the old one's progress means nothing */
+        a->mission.committed = false;
+        if (a->ctl.mode == SUR_MODE_MISSION || a->ctl.mode == SUR_MODE_HOLD || a->ctl.mode == SUR_MODE_DONE) {
+            ctl_set_mode(&a->ctl, SUR_MODE_IDLE);
+        }
+    }
     params_poll(&a->params);
     if (a->param_stream < PARAM_COUNT && link_can_send(&a->host, MAVLINK_MSG_ID_PARAM_VALUE_LEN)) {
         send_param(a, (uint8_t)a->param_stream++);
@@ -334,9 +388,62 @@ void app_poll(app_t *a)
     }
 }
 
+static void send_reached(app_t *a, uint16_t seq)
+{
+    mavlink_message_t msg;
+    mavlink_msg_mission_item_reached_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, seq);
+    send(&a->host, &msg);
+}
+
+/* What the control step reported: reached items, the next item, the end, faults. */
+static void on_events(app_t *a, uint8_t ev)
+{
+    if (ev & CTL_EV_REACHED) {
+        send_reached(a, a->ctl.reached_seq);
+    }
+    if (ev & CTL_EV_DONE) {
+        uint16_t next = (uint16_t)(a->ctl.seq + 1u);
+        guide_item_t g;
+        if (next < mstore_count(&a->mission.store) && load_item(a, next, &g)) {
+            a->mission.current = next;
+            ctl_next(&a->ctl, &g, next);
+        } else {
+            ctl_set_mode(&a->ctl, SUR_MODE_DONE); /* thrusters neutral: it surfaces */
+            send_text(a, MAV_SEVERITY_INFO, SUR_FSTR("mission complete"));
+        }
+        send_mission_current(a);
+    }
+    if (ev & CTL_EV_FAULT_IMU) {
+        send_text(a, MAV_SEVERITY_CRITICAL, SUR_FSTR("FAULT: IMU silent, thrusters off"));
+    }
+    if (ev & CTL_EV_FAULT_DEPTH) {
+        send_text(a, MAV_SEVERITY_CRITICAL, SUR_FSTR("FAULT: depth sensor failed, thrusters off"));
+    }
+}
+
+/* The host link failsafe: a ground station was there and went quiet. */
+static void host_link_check(app_t *a, uint32_t now)
+{
+    if (!a->gcs_seen || a->host_lost
+        || (uint32_t)(now - a->gcs_hb_ms) < (uint32_t)params_get(&a->params, PARAM_FS_HOST_MS)) {
+        if (a->host_lost && (uint32_t)(now - a->gcs_hb_ms) < 1000u) {
+            a->host_lost = false; /* it is back */
+        }
+        return;
+    }
+    a->host_lost = true;
+    if (a->ctl.mode == SUR_MODE_MISSION && params_get(&a->params, PARAM_FS_HOST_ACT) >= 0.5f) {
+        ctl_set_mode(&a->ctl, SUR_MODE_HOLD);
+        send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("host link lost: holding"));
+    }
+}
+
 void app_tick(app_t *a)
 {
     a->ticks++;
+    uint32_t now = hal_millis();
+    on_events(a, ctl_tick(&a->ctl, &a->params, now, 1.0f / (float)APP_TICK_HZ));
+    host_link_check(a, now);
     uint32_t phase = a->ticks % APP_TICK_HZ;
     if (phase == 1) {
         send_heartbeat(a);
@@ -345,4 +452,5 @@ void app_tick(app_t *a)
     } else if (phase == 3) {
         send_mission_current(a);
     }
+    telem_tick(&a->telem, &a->ctl, &a->params, &a->host, &a->camera, now);
 }

@@ -1,16 +1,20 @@
 /*
  * app.h - the autopilot: every core module wired together. The port owns one app_t, calls
  * app_init once after reset, app_poll on every wake-up (bytes may have arrived) and
- * app_tick at APP_TICK_HZ from its timer.
+ * app_tick at APP_TICK_HZ from its timer. app is the dispatcher: messages to the mission
+ * protocol, the parameters and the commands; the control step (ctl.h) and telemetry
+ * (telem.h) on the tick.
  */
 #ifndef SUR_APP_H
 #define SUR_APP_H
 
 #include <stdbool.h>
 #include <stdint.h>
+#include "ctl.h"
 #include "link.h"
 #include "mission.h"
 #include "params.h"
+#include "telem.h"
 
 #define APP_TICK_HZ 50u
 
@@ -28,11 +32,14 @@ typedef struct {
     uint32_t ticks;         /* app_tick calls since init */
     uint16_t param_stream;  /* next index of a PARAM_REQUEST_LIST stream; PARAM_COUNT: none */
     uint8_t param_peer_sys, param_peer_comp;
-    uint8_t mode;           /* SUR_MODE */
     bool armed;
     bool reset_pending;     /* reboot once the COMMAND_ACK is out */
-    uint16_t imu_bytes;     /* bytes seen on the IMU UART (its parser comes later) */
+    bool gcs_seen;          /* a ground station's HEARTBEAT came since boot */
+    bool host_lost;         /* ... and none for FS_HOST_MS: the host link failsafe acted */
+    uint32_t gcs_hb_ms;     /* when the last one came */
     uint16_t obstacles;     /* SUR_OBSTACLE reports received */
+    ctl_t ctl;              /* sensors, navigation, guidance, control, mixer; the mode */
+    telem_t telem;
 } app_t;
 
 void app_init(app_t *a);

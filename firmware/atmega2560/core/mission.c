@@ -64,17 +64,19 @@ static uint8_t validate(const rx_item_t *r, const params_t *p, mstore_item_t *ou
     if (r->frame != MAV_FRAME_LOCAL_NED) {
         return MAV_MISSION_UNSUPPORTED_FRAME;
     }
-    if (r->command != MAV_CMD_NAV_WAYPOINT) {
+    bool turns = r->command == MAV_CMD_NAV_LOITER_TURNS;
+    if (r->command != MAV_CMD_NAV_WAYPOINT && !turns) {
         return MAV_MISSION_UNSUPPORTED;
     }
-    if (!f_isfinite(r->p1) || r->p1 < 0.0f || r->p1 > 655.35f) {
-        return MAV_MISSION_INVALID_PARAM1; /* hold time, s */
+    if (turns ? (!f_isfinite(r->p1) || !(r->p1 > 0.0f) || r->p1 > 100.0f)
+              : (!f_isfinite(r->p1) || r->p1 < 0.0f || r->p1 > 655.35f)) {
+        return MAV_MISSION_INVALID_PARAM1; /* hold time, s; or turns (0, 100] */
     }
-    if (!f_isfinite(r->p2) || r->p2 < 0.0f || r->p2 > 65.535f) {
-        return MAV_MISSION_INVALID_PARAM2; /* acceptance radius, m */
+    if (turns ? r->p2 != 0.0f : (!f_isfinite(r->p2) || r->p2 < 0.0f || r->p2 > 65.535f)) {
+        return MAV_MISSION_INVALID_PARAM2; /* acceptance radius, m; turns: heading-required 0 */
     }
     if (r->p3 != 0.0f) {
-        return MAV_MISSION_INVALID_PARAM3; /* pass radius: not supported */
+        return MAV_MISSION_INVALID_PARAM3; /* pass radius / loiter radius: only 0 (in place) */
     }
     if (!f_isnan(r->p4) && r->p4 != 0.0f) {
         return MAV_MISSION_INVALID_PARAM4; /* yaw at the waypoint: not supported */
@@ -97,7 +99,8 @@ static uint8_t validate(const rx_item_t *r, const params_t *p, mstore_item_t *ou
     out->z_e4 = z;
     out->hold_cs = (uint16_t)lroundf(r->p1 * 100.0f);
     out->accept_mm = (uint16_t)lroundf(r->p2 * 1000.0f);
-    out->flags = (uint8_t)((r->autocontinue ? MSTORE_F_AUTOCONTINUE : 0) | (f_isnan(r->p4) ? MSTORE_F_YAW_NAN : 0));
+    out->flags = (uint8_t)((r->autocontinue ? MSTORE_F_AUTOCONTINUE : 0) | (f_isnan(r->p4) ? MSTORE_F_YAW_NAN : 0)
+                           | (turns ? MSTORE_F_TURNS : 0));
     return MAV_MISSION_ACCEPTED;
 }
 
@@ -204,6 +207,7 @@ static void send_item(const mission_t *m, const link_t *l, const mavlink_message
         return;
     }
     uint8_t frame = (it.flags & MSTORE_F_HOME) ? MAV_FRAME_GLOBAL : MAV_FRAME_LOCAL_NED;
+    uint16_t command = (it.flags & MSTORE_F_TURNS) ? MAV_CMD_NAV_LOITER_TURNS : MAV_CMD_NAV_WAYPOINT;
     float p1 = (float)it.hold_cs / 100.0f;
     float p2 = (float)it.accept_mm / 1000.0f;
     float p4 = (it.flags & MSTORE_F_YAW_NAN) ? F_NAN : 0.0f;
@@ -212,11 +216,11 @@ static void send_item(const mission_t *m, const link_t *l, const mavlink_message
     uint8_t ac = (it.flags & MSTORE_F_AUTOCONTINUE) ? 1 : 0;
     if (as_int) {
         mavlink_msg_mission_item_int_pack_chan(SUR_SYSID, SUR_COMPID, l->chan, &msg, req->sysid, req->compid, seq,
-                                               frame, MAV_CMD_NAV_WAYPOINT, cur, ac, p1, p2, 0.0f, p4,
+                                               frame, command, cur, ac, p1, p2, 0.0f, p4,
                                                it.x_e4, it.y_e4, z, MAV_MISSION_TYPE_MISSION);
     } else {
         mavlink_msg_mission_item_pack_chan(SUR_SYSID, SUR_COMPID, l->chan, &msg, req->sysid, req->compid, seq,
-                                           frame, MAV_CMD_NAV_WAYPOINT, cur, ac, p1, p2, 0.0f, p4,
+                                           frame, command, cur, ac, p1, p2, 0.0f, p4,
                                            (float)it.x_e4 / 1e4f, (float)it.y_e4 / 1e4f, z, MAV_MISSION_TYPE_MISSION);
     }
     (void)link_send(l, &msg);

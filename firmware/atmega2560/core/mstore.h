@@ -23,6 +23,7 @@ enum {
     MSTORE_F_AUTOCONTINUE = 0x01, /* go on to the next item after this one */
     MSTORE_F_YAW_NAN = 0x02,      /* param4 (yaw) was NaN: keep heading; else it was 0 */
     MSTORE_F_HOME = 0x04,         /* item 0 given as a home position in a global frame */
+    MSTORE_F_TURNS = 0x08,        /* MAV_CMD_NAV_LOITER_TURNS, radius 0: hold_cs holds turns x 100 */
 };
 
 typedef struct {

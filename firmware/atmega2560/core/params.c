@@ -24,6 +24,42 @@ static const SUR_FLASH param_def_t defs[PARAM_COUNT] = {
     [PARAM_WV_Z_MAX] = {"WV_Z_MAX", 0.6f, 0.0f, 100.0f},
     [PARAM_WP_RADIUS] = {"WP_RADIUS", 0.10f, 0.01f, 5.0f},
     [PARAM_CRUISE_SPD] = {"CRUISE_SPD", 0.15f, 0.0f, 1.0f},
+    [PARAM_ROLL_P] = {"ROLL_P", 1.0f, 0.0f, 100.0f},
+    [PARAM_ROLL_I] = {"ROLL_I", 0.0f, 0.0f, 100.0f},
+    [PARAM_ROLL_D] = {"ROLL_D", 0.2f, 0.0f, 100.0f},
+    [PARAM_PITCH_P] = {"PITCH_P", 1.0f, 0.0f, 100.0f},
+    [PARAM_PITCH_I] = {"PITCH_I", 0.0f, 0.0f, 100.0f},
+    [PARAM_PITCH_D] = {"PITCH_D", 0.2f, 0.0f, 100.0f},
+    [PARAM_YAW_P] = {"YAW_P", 0.6f, 0.0f, 100.0f},
+    [PARAM_YAW_I] = {"YAW_I", 0.05f, 0.0f, 100.0f},
+    [PARAM_YAW_D] = {"YAW_D", 0.4f, 0.0f, 100.0f},
+    [PARAM_DEPTH_P] = {"DEPTH_P", 20.0f, 0.0f, 1000.0f},
+    [PARAM_DEPTH_I] = {"DEPTH_I", 2.0f, 0.0f, 1000.0f},
+    [PARAM_DEPTH_D] = {"DEPTH_D", 15.0f, 0.0f, 1000.0f},
+    [PARAM_YAW_PID_EN] = {"YAW_PID_EN", 1.0f, 0.0f, 1.0f},
+    [PARAM_PID_D_HZ] = {"PID_D_HZ", 5.0f, 0.0f, 25.0f},
+    [PARAM_BUOY_FF] = {"BUOY_FF", 0.8f, -20.0f, 20.0f},
+    [PARAM_MIX_TMAX] = {"MIX_TMAX", 2.0f, 0.1f, 50.0f},
+    [PARAM_GUIDE_SLOW_R] = {"GUIDE_SLOW_R", 0.3f, 0.0f, 10.0f},
+    [PARAM_GUIDE_V_MIN] = {"GUIDE_V_MIN", 0.03f, 0.0f, 1.0f},
+    [PARAM_GUIDE_ROT] = {"GUIDE_ROT", 0.6f, 0.05f, 3.0f},
+    [PARAM_NAV_M_EFF] = {"NAV_M_EFF", 11.85f, 0.1f, 100.0f},
+    [PARAM_NAV_K_LIN] = {"NAV_K_LIN", 2.0f, 0.0f, 1000.0f},
+    [PARAM_NAV_K_QUAD] = {"NAV_K_QUAD", 50.0f, 0.0f, 1000.0f},
+    [PARAM_NAV_YAW0] = {"NAV_YAW0", 0.0f, -3.1416f, 3.1416f},
+    [PARAM_NAV_DR_ERR] = {"NAV_DR_ERR", 0.05f, 0.0f, 1.0f},
+    [PARAM_NAV_DR_ERR0] = {"NAV_DR_ERR0", 0.02f, 0.0f, 10.0f},
+    [PARAM_DEPTH_OFS] = {"DEPTH_OFS", 0.0f, -1.0f, 1.0f},
+    [PARAM_FLUID_RHO] = {"FLUID_RHO", 997.0f, 900.0f, 1100.0f},
+    [PARAM_FS_IMU_MS] = {"FS_IMU_MS", 500.0f, 100.0f, 5000.0f},
+    [PARAM_FS_HOST_MS] = {"FS_HOST_MS", 3000.0f, 500.0f, 60000.0f},
+    [PARAM_FS_HOST_ACT] = {"FS_HOST_ACT", 0.0f, 0.0f, 1.0f},
+    [PARAM_TEL_ATT_HZ] = {"TEL_ATT_HZ", 10.0f, 0.0f, 50.0f},
+    [PARAM_TEL_POS_HZ] = {"TEL_POS_HZ", 10.0f, 0.0f, 50.0f},
+    [PARAM_TEL_SRV_HZ] = {"TEL_SRV_HZ", 5.0f, 0.0f, 50.0f},
+    [PARAM_TEL_PRS_HZ] = {"TEL_PRS_HZ", 2.0f, 0.0f, 50.0f},
+    [PARAM_TEL_CAM_HZ] = {"TEL_CAM_HZ", 10.0f, 0.0f, 50.0f},
+    [PARAM_IMU_AUTOCFG] = {"IMU_AUTOCFG", 1.0f, 0.0f, 1.0f},
 };
 
 typedef char params_fit_slot[(8u + 4u * PARAM_COUNT <= PARAMS_SLOT_BYTES) ? 1 : -1];
@@ -31,18 +67,6 @@ typedef char params_fit_slot[(8u + 4u * PARAM_COUNT <= PARAMS_SLOT_BYTES) ? 1 : 
 static uint16_t slot_addr(const params_t *p, uint8_t slot)
 {
     return (uint16_t)(p->base + (slot ? PARAMS_SLOT_BYTES : 0u));
-}
-
-static void encode(const params_t *p, uint8_t out[4u * PARAM_COUNT])
-{
-    for (uint8_t i = 0; i < PARAM_COUNT; i++) {
-        uint32_t u;
-        memcpy(&u, &p->v[i], 4);
-        out[4 * i + 0] = (uint8_t)u;
-        out[4 * i + 1] = (uint8_t)(u >> 8);
-        out[4 * i + 2] = (uint8_t)(u >> 16);
-        out[4 * i + 3] = (uint8_t)(u >> 24);
-    }
 }
 
 static bool read_slot(const params_t *p, uint8_t slot, slot_hdr_t *h)
@@ -139,24 +163,44 @@ int params_set(params_t *p, uint8_t i, float v)
 
 void params_poll(params_t *p)
 {
-    if (!p->dirty) {
-        return;
+    const uint16_t data_len = 4u * PARAM_COUNT;
+    if (p->w_state == 0) {
+        if (!p->dirty || hal_eeprom_write_free() < 1u) {
+            return;
+        }
+        p->w_slot = (p->slot == 0) ? 1u : 0u;
+        const uint8_t zero = 0;
+        (void)hal_eeprom_write(slot_addr(p, p->w_slot), &zero, 1);
+        p->w_state = 1;
+        p->w_off = 0;
+        p->w_crc = SLOT_CRC_INIT;
+        p->dirty = false;
     }
-    /* Whole record or nothing: invalidation + data + header queued in one go, header last. */
-    if (hal_eeprom_write_free() < 1u + 4u * PARAM_COUNT + SLOT_HDR_BYTES) {
-        return;
+    if (p->w_state == 1) {
+        uint16_t base = (uint16_t)(slot_addr(p, p->w_slot) + SLOT_HDR_BYTES);
+        while (p->w_off < data_len) {
+            uint16_t room = hal_eeprom_write_free();
+            if (room == 0) {
+                return;
+            }
+            uint8_t chunk[8];
+            uint8_t k = 0;
+            while (k < sizeof chunk && k < room && p->w_off + k < data_len) {
+                uint16_t b = (uint16_t)(p->w_off + k);
+                uint32_t u;
+                memcpy(&u, &p->v[b / 4u], 4);
+                chunk[k++] = (uint8_t)(u >> (8u * (b % 4u)));
+            }
+            (void)hal_eeprom_write((uint16_t)(base + p->w_off), chunk, k);
+            p->w_crc = slot_crc(p->w_crc, chunk, k);
+            p->w_off = (uint16_t)(p->w_off + k);
+        }
+        p->w_state = 2;
     }
-    uint8_t slot = (p->slot == 0) ? 1u : 0u;
-    uint8_t data[4u * PARAM_COUNT];
-    encode(p, data);
-    slot_hdr_t h = {.magic = PARAMS_MAGIC, .gen = (uint8_t)(p->gen + 1u), .count = PARAM_COUNT,
-                    .data_crc = slot_crc(SLOT_CRC_INIT, data, sizeof data)};
-    const uint8_t zero = 0;
-    uint16_t a = slot_addr(p, slot);
-    (void)hal_eeprom_write(a, &zero, 1);
-    (void)hal_eeprom_write((uint16_t)(a + SLOT_HDR_BYTES), data, sizeof data);
-    (void)slot_hdr_queue(a, &h); /* room for all three was checked above */
-    p->slot = (int8_t)slot;
-    p->gen = h.gen;
-    p->dirty = false;
+    slot_hdr_t h = {.magic = PARAMS_MAGIC, .gen = (uint8_t)(p->gen + 1u), .count = PARAM_COUNT, .data_crc = p->w_crc};
+    if (slot_hdr_queue(slot_addr(p, p->w_slot), &h) == HAL_OK) {
+        p->slot = (int8_t)p->w_slot;
+        p->gen = h.gen;
+        p->w_state = 0;
+    }
 }

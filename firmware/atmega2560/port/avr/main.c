@@ -2,8 +2,9 @@
  * main.c - AVR port: reset handling, the 50 Hz tick, sleep, watchdog, CPU-load and stack
  * measurement, and the loop that runs the core (app.h).
  *
- * Timer1 runs in CTC mode at F_CPU/8 = 2 MHz with TOP = 39999: one compare match every
- * 20 ms, exactly 320000 CPU cycles. GPIOR0 gets 1 before and 2 after each core step, 3
+ * Timer1 runs in fast PWM mode 14 at F_CPU/8 = 2 MHz with TOP = ICR1 = 39999: one overflow
+ * every 20 ms, exactly 320000 CPU cycles, the 50 Hz tick; its compare B sequences the
+ * actuator pulses within each period (pwm.c). GPIOR0 gets 1 before and 2 after each core step, 3
  * and 4 around each app_poll: one-cycle markers a simulator can time them by.
  */
 #include <avr/interrupt.h>
@@ -70,8 +71,9 @@ ISR(WDT_vect)
     reset_mark = MARK_WDT_HANG;
 }
 
-ISR(TIMER1_COMPA_vect)
+ISR(TIMER1_OVF_vect)
 {
+    port_pwm_period();
     ticks++;
     if (tick_pending < 255u) {
         tick_pending++;
@@ -87,7 +89,7 @@ static void now_ticks(uint32_t *t_out, uint16_t *c_out)
     {
         t = ticks;
         c = TCNT1;
-        if (TIFR1 & _BV(OCF1A)) { /* a match happened since we read ticks */
+        if (TIFR1 & _BV(TOV1)) { /* an overflow happened since we read ticks */
             c = TCNT1;
             if (c < TIMER_TOP / 2u) {
                 t++;
@@ -192,10 +194,13 @@ void hal_cpu_load(uint16_t *busy_permille, uint32_t *step_cycles_max)
 
 static void timer_init(void)
 {
-    TCCR1A = 0;
-    TCCR1B = _BV(WGM12) | _BV(CS11); /* CTC on OCR1A, clk/8 */
+    /* ICR1 and OCR1x before TCCR1B (SIMAVR.md); mode 14, clk/8; no OC1x pin connected. */
+    ICR1 = TIMER_TOP;
     OCR1A = TIMER_TOP;
-    TIMSK1 = _BV(OCIE1A);
+    OCR1C = TIMER_TOP;
+    TCCR1A = _BV(WGM11);
+    TIMSK1 = _BV(TOIE1);
+    TCCR1B = _BV(WGM13) | _BV(WGM12) | _BV(CS11);
 }
 
 int main(void)
@@ -203,6 +208,8 @@ int main(void)
     reset_cause_init();
     timer_init();
     port_uart_init();
+    port_pwm_init();
+    port_twi_init();
     app_init(&app);
     watchdog_arm();
     set_sleep_mode(SLEEP_MODE_IDLE);

@@ -11,6 +11,9 @@
 #define PORT_BARRIER() __asm__ __volatile__("" ::: "memory")
 
 void port_uart_init(void);
+void port_pwm_init(void);
+void port_pwm_period(void); /* from the Timer1 overflow: a new 20 ms period begins */
+void port_twi_init(void);
 bool port_uart_tx_idle(uint8_t uart);
 bool port_uart_rx_pending(void);
 

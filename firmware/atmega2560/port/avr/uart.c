@@ -15,7 +15,7 @@ static uint16_t ubrr_for(uint32_t baud)
     return (uint16_t)((F_CPU + 4u * baud) / (8u * baud) - 1u);
 }
 
-static uint8_t host_rx[128], host_tx[256], cam_rx[128], cam_tx[32], imu_rx[64], imu_tx[16];
+static uint8_t host_rx[128], host_tx[256], cam_rx[128], cam_tx[128], imu_rx[64], imu_tx[16];
 
 typedef struct {
     ring_t rx, tx;

@@ -2,6 +2,8 @@
 #include "native.h"
 #include "app.h"
 #include "hal.h"
+#include "ms5837.h"
+#include "ms5837_slave.h"
 
 #include <string.h>
 
@@ -42,6 +44,18 @@ static uint64_t ee_due_ns; /* when the byte being programmed completes; 0: idle 
 
 static app_t app;
 static uint64_t now_ns, tick_due_ns;
+
+/* Actuator pulses as the firmware last set them (hal_pwm_write), and the TWI bus with the
+ * MS5837 on it (hil/parts/ms5837_slave.c): a transaction takes 9 bit times a byte at
+ * 100 kHz and happens, byte by byte, when it completes. */
+#define TWI_BYTE_NS 90000u
+static uint16_t pwm_us[HAL_PWM_COUNT];
+static ms5837_slave_t baro;
+static struct {
+    uint8_t addr, tx[HAL_TWI_MAX], ntx, nrx, rx[HAL_TWI_MAX];
+    uint8_t result;
+    uint64_t due_ns; /* 0: none in flight */
+} twi;
 static uint32_t millis_offset; /* harness: where hal_millis starts after a boot */
 static int32_t ee_cut_after = -1; /* harness: power fails as this many more bytes complete */
 static int ee_cut_mode;
@@ -80,6 +94,9 @@ static void hw_clear(int wires)
     eq_head = eq_tail = 0;
     ee_due_ns = 0;
     reset_requested = 0;
+    memset(pwm_us, 0, sizeof pwm_us); /* the timers stop: no pulses until the firmware sets them */
+    twi.due_ns = 0;
+    twi.result = HAL_TWI_IDLE;
 }
 
 static uint64_t boot_ns; /* when the firmware last started */
@@ -94,11 +111,21 @@ static void boot(uint8_t cause, int wires)
     app_init(&app);
 }
 
+/* The datasheet's calibration words, with a valid CRC-4 in word 0 (version 0x0C). */
+static void baro_power_on(void)
+{
+    uint16_t prom[8] = {0x0C << 5, 34982, 36352, 20328, 22354, 26646, 26146, 0};
+    prom[0] = (uint16_t)(prom[0] | ((uint16_t)ms5837_crc4(prom) << 12));
+    ms5837_slave_init(&baro, prom);
+    ms5837_slave_set_raw(&baro, 4958179u, 6815414u); /* the datasheet's example reading */
+}
+
 void native_power_on(int erase)
 {
     if (erase) {
         memset(eeprom, 0xFF, sizeof eeprom);
     }
+    baro_power_on();
     resets = 0;
     now_ns = 0;
     boot(1u, 1);
@@ -209,6 +236,65 @@ void hal_request_reset(void)
     reset_requested = 1;
 }
 
+void hal_pwm_write(const uint16_t pulse_us[HAL_PWM_COUNT])
+{
+    for (int i = 0; i < HAL_PWM_COUNT; i++) {
+        uint16_t v = pulse_us[i];
+        pwm_us[i] = v == 0 ? 0 : (v < 500u ? 500u : (v > 2500u ? 2500u : v));
+    }
+}
+
+int hal_twi_start(uint8_t addr7, const uint8_t *tx, uint8_t ntx, uint8_t nrx)
+{
+    if (ntx > HAL_TWI_MAX || nrx > HAL_TWI_MAX || (ntx == 0 && nrx == 0)) {
+        return -HAL_EINVAL;
+    }
+    if (twi.due_ns) {
+        return -HAL_ENOSPC;
+    }
+    twi.addr = addr7;
+    memcpy(twi.tx, tx, ntx);
+    twi.ntx = ntx;
+    twi.nrx = nrx;
+    twi.result = HAL_TWI_BUSY;
+    twi.due_ns = now_ns + (uint64_t)(1u + ntx + (nrx ? 1u + nrx : 0u)) * TWI_BYTE_NS;
+    return HAL_OK;
+}
+
+uint8_t hal_twi_poll(uint8_t *rx)
+{
+    uint8_t r = twi.result;
+    if (r == HAL_TWI_DONE) {
+        memcpy(rx, twi.rx, twi.nrx);
+    }
+    if (r == HAL_TWI_DONE || r == HAL_TWI_NACK) {
+        twi.result = HAL_TWI_IDLE;
+    }
+    return r;
+}
+
+/* The transaction on the wire, against the slave, at its completion time. */
+static void twi_complete(void)
+{
+    uint64_t t_us = now_ns / 1000u;
+    bool ok = true;
+    if (twi.ntx) {
+        ok = ms5837_slave_start(&baro, twi.addr, false, t_us);
+        for (uint8_t i = 0; ok && i < twi.ntx; i++) {
+            ok = ms5837_slave_write(&baro, twi.tx[i], t_us);
+        }
+    }
+    if (ok && twi.nrx) {
+        ok = ms5837_slave_start(&baro, twi.addr, true, t_us);
+        for (uint8_t i = 0; ok && i < twi.nrx; i++) {
+            twi.rx[i] = ms5837_slave_read(&baro, t_us);
+        }
+    }
+    ms5837_slave_stop(&baro);
+    twi.result = ok ? HAL_TWI_DONE : HAL_TWI_NACK;
+    twi.due_ns = 0;
+}
+
 uint16_t hal_stack_free(void)
 {
     return 0; /* measured on the AVR image only */
@@ -250,6 +336,9 @@ void native_run_us(uint32_t us)
         }
         if (ee_due_ns) {
             next = min_u64(next, ee_due_ns);
+        }
+        if (twi.due_ns) {
+            next = min_u64(next, twi.due_ns);
         }
         now_ns = next;
 
@@ -298,6 +387,10 @@ void native_run_us(uint32_t us)
             eeprom[a] = v;
             eq_tail++;
             ee_due_ns = 0;
+            wake = 1;
+        }
+        if (twi.due_ns && twi.due_ns <= now_ns) {
+            twi_complete();
             wake = 1;
         }
         if (tick_due_ns <= now_ns) {
@@ -374,6 +467,22 @@ uint16_t native_eeprom_pending(void)
 uint16_t native_rx_lost(uint8_t uart)
 {
     return hal_uart_rx_lost(uart);
+}
+
+void native_pwm(uint16_t out[8])
+{
+    memcpy(out, pwm_us, sizeof pwm_us);
+}
+
+void native_ms5837(uint32_t d1, uint32_t d2, int present)
+{
+    ms5837_slave_set_raw(&baro, d1, d2);
+    ms5837_slave_set_present(&baro, present != 0);
+}
+
+void native_ms5837_prom(const uint16_t prom[8])
+{
+    ms5837_slave_init(&baro, prom);
 }
 
 void native_set_millis(uint32_t ms)

@@ -50,6 +50,14 @@ uint16_t native_eeprom_pending(void);
 /* RX bytes lost on uart (ring full) since boot. */
 uint16_t native_rx_lost(uint8_t uart);
 
+/* The actuator pulses the firmware sets (servo 0..3, motor 0..3), us; 0: no pulse. */
+void native_pwm(uint16_t out[8]);
+
+/* The MS5837 on the TWI bus: the raw D1, D2 its next conversions give, and whether it
+ * answers at all (present 0: NACKs, a failed sensor). Its PROM, when not the datasheet's. */
+void native_ms5837(uint32_t d1, uint32_t d2, int present);
+void native_ms5837_prom(const uint16_t prom[8]);
+
 /* Harness: hal_millis reads ms now (and counts on from there), to test the 2^32 wrap. */
 void native_set_millis(uint32_t ms);
 

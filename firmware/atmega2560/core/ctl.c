@@ -1,0 +1,164 @@
+/* ctl.c - see ctl.h. */
+#include "ctl.h"
+#include "mav.h"
+
+#include <string.h>
+#include "fmath.h"
+
+static float par(const params_t *p, param_id_t id) { return params_get(p, id); }
+
+void ctl_configure(ctl_t *c, const params_t *p)
+{
+    float dhz = par(p, PARAM_PID_D_HZ);
+    float tmax = par(p, PARAM_MIX_TMAX);
+    /* Torque limits: what two units at full thrust give at the arm's radius; forces 4 T_max. */
+    float m_lim = 2.0f * tmax * 0.16f, f_lim = 4.0f * tmax;
+    pid_loop_t *l[4] = {&c->roll, &c->pitch, &c->yaw, &c->depth};
+    const param_id_t base[4] = {PARAM_ROLL_P, PARAM_PITCH_P, PARAM_YAW_P, PARAM_DEPTH_P};
+    for (uint8_t i = 0; i < 4u; i++) {
+        float lim = i == 3u ? f_lim : m_lim;
+        l[i]->kp = par(p, base[i]);
+        l[i]->ki = par(p, (param_id_t)(base[i] + 1));
+        l[i]->kd = par(p, (param_id_t)(base[i] + 2));
+        l[i]->d_hz = dhz;
+        l[i]->i_max = 0.5f * lim;
+        l[i]->out_max = lim;
+    }
+    c->mix.t_max_n = tmax;
+    c->nav_cfg = (nav_cfg_t){.m_eff_kg = par(p, PARAM_NAV_M_EFF), .k_lin = par(p, PARAM_NAV_K_LIN),
+                             .k_quad = par(p, PARAM_NAV_K_QUAD), .yaw0_w_rad = par(p, PARAM_NAV_YAW0),
+                             .depth_ofs_m = par(p, PARAM_DEPTH_OFS), .dr_err = par(p, PARAM_NAV_DR_ERR),
+                             .dr_err0 = par(p, PARAM_NAV_DR_ERR0), .z_sigma_m = 0.005f};
+}
+
+void ctl_init(ctl_t *c, const params_t *p, uint32_t now_ms)
+{
+    memset(c, 0, sizeof *c);
+    sense_init(&c->sense, now_ms);
+    nav_init(&c->nav);
+    pid_init(&c->roll, 0, 0, 0, 0, 0, 0, true);
+    pid_init(&c->pitch, 0, 0, 0, 0, 0, 0, true);
+    pid_init(&c->yaw, 0, 0, 0, 0, 0, 0, true);
+    pid_init(&c->depth, 0, 0, 0, 0, 0, 0, false);
+    (void)mix_init(&c->mix, par(p, PARAM_MIX_TMAX));
+    ctl_configure(c, p);
+    mix_neutral(&c->mix, c->pulse_us);
+    c->mode = SUR_MODE_IDLE;
+    c->last_tick_ms = now_ms;
+    hal_pwm_write(c->pulse_us);
+}
+
+const SUR_FLASH char *ctl_start_blocker(const ctl_t *c, const params_t *p, uint32_t now_ms)
+{
+    if (!sense_imu_ok(&c->sense, now_ms, (uint32_t)par(p, PARAM_FS_IMU_MS))) {
+        return SUR_FSTR("start refused: no data from the IMU");
+    }
+    if (!ms5837_ready(&c->sense.baro)) {
+        return SUR_FSTR("start refused: depth sensor not ready");
+    }
+    return NULL;
+}
+
+static void reset_loops(ctl_t *c)
+{
+    pid_reset(&c->roll);
+    pid_reset(&c->pitch);
+    pid_reset(&c->yaw);
+    pid_reset(&c->depth);
+}
+
+void ctl_start(ctl_t *c, const params_t *p, const guide_item_t *item, uint16_t seq)
+{
+    (void)p;
+    nav_reset_origin(&c->nav, &c->nav_cfg);
+    reset_loops(c);
+    c->mode = SUR_MODE_MISSION;
+    ctl_next(c, item, seq);
+}
+
+void ctl_next(ctl_t *c, const guide_item_t *item, uint16_t seq)
+{
+    c->seq = seq;
+    guide_start(&c->guide, item, c->nav.yaw);
+}
+
+void ctl_set_mode(ctl_t *c, uint8_t mode)
+{
+    if (mode == SUR_MODE_HOLD) {
+        c->hold_x = c->nav.x;
+        c->hold_y = c->nav.y;
+        c->guide.yaw_hold = c->nav.yaw;
+    }
+    if (mode != SUR_MODE_MISSION && mode != SUR_MODE_HOLD) {
+        reset_loops(c);
+    }
+    c->mode = mode;
+}
+
+static int sat_of(const mix_t *m, uint8_t axis)
+{
+    return (m->sat_pos >> axis) & 1u ? 1 : ((m->sat_neg >> axis) & 1u ? -1 : 0);
+}
+
+uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
+{
+    uint8_t ev = CTL_EV_NONE;
+    sense_t *s = &c->sense;
+    if (s->imu_new & JY901_GOT_ANGLE) {
+        nav_attitude(&c->nav, &c->nav_cfg, s->imu.euler_rad, s->imu.rate_rps);
+    }
+    s->imu_new = 0;
+    if (s->baro_new) {
+        nav_depth(&c->nav, &c->nav_cfg, ms5837_depth_m(&s->baro, par(p, PARAM_FLUID_RHO)), 0.021f);
+        s->baro_new = false;
+    }
+    bool active = c->mode == SUR_MODE_MISSION || c->mode == SUR_MODE_HOLD;
+    if (active) {
+        if (!sense_imu_ok(s, now_ms, (uint32_t)par(p, PARAM_FS_IMU_MS))) {
+            c->mode = SUR_MODE_FAULT;
+            ev |= CTL_EV_FAULT_IMU;
+        } else if (s->baro.failed) {
+            c->mode = SUR_MODE_FAULT;
+            ev |= CTL_EV_FAULT_DEPTH;
+        }
+    }
+    float surge_sp = 0.0f, yaw_sp = c->nav.yaw, depth_sp = c->nav.z;
+    if (c->mode == SUR_MODE_MISSION) {
+        bool finished;
+        if (guide_update(&c->guide, &(guide_cfg_t){.cruise_mps = par(p, PARAM_CRUISE_SPD),
+                                                   .slow_r_m = par(p, PARAM_GUIDE_SLOW_R),
+                                                   .v_min_mps = par(p, PARAM_GUIDE_V_MIN),
+                                                   .rot_rate_rps = par(p, PARAM_GUIDE_ROT)},
+                         c->nav.x, c->nav.y, c->nav.z, c->nav.yaw, dt_s, &finished)) {
+            c->reached_seq = c->seq;
+            ev |= CTL_EV_REACHED;
+        }
+        if (finished) {
+            ev |= CTL_EV_DONE; /* the app gives the next item or ends the mission */
+        }
+        surge_sp = c->guide.surge_sp;
+        yaw_sp = c->guide.yaw_sp;
+        depth_sp = c->guide.depth_sp;
+    } else if (c->mode == SUR_MODE_HOLD) {
+        yaw_sp = c->guide.yaw_hold;
+        depth_sp = c->guide.depth_sp;
+    }
+    if (c->mode == SUR_MODE_MISSION || c->mode == SUR_MODE_HOLD) {
+        float w[MIX_AXES];
+        w[0] = nav_drag_n(&c->nav_cfg, surge_sp) + c->nav_cfg.m_eff_kg * (surge_sp - c->nav.u) / CTL_SPEED_TAU_S;
+        w[1] = 0.0f;
+        w[2] = pid_update(&c->depth, depth_sp, c->nav.z, dt_s, sat_of(&c->mix, 2)) + par(p, PARAM_BUOY_FF);
+        w[3] = pid_update(&c->roll, 0.0f, c->nav.roll, dt_s, sat_of(&c->mix, 3));
+        w[4] = pid_update(&c->pitch, 0.0f, c->nav.pitch, dt_s, sat_of(&c->mix, 4));
+        w[5] = par(p, PARAM_YAW_PID_EN) >= 0.5f ? pid_update(&c->yaw, yaw_sp, c->nav.yaw, dt_s, sat_of(&c->mix, 5)) : 0.0f;
+        memcpy(c->wrench, w, sizeof w);
+        mix_update(&c->mix, w, c->pulse_us);
+    } else {
+        memset(c->wrench, 0, sizeof c->wrench);
+        mix_neutral(&c->mix, c->pulse_us);
+    }
+    hal_pwm_write(c->pulse_us);
+    nav_propagate(&c->nav, &c->nav_cfg, c->mix.achieved[0], c->mix.achieved[1], dt_s);
+    c->last_tick_ms = now_ms;
+    return ev;
+}

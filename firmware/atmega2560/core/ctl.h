@@ -1,0 +1,67 @@
+/*
+ * ctl.h - the 50 Hz control step: sensors -> navigation -> guidance -> PID -> mixer ->
+ * actuator pulses, the modes, and the sensor failsafes.
+ *
+ * Modes (SUR_MODE): IDLE (thrusters neutral), MISSION (guidance through the stored mission),
+ * HOLD (heading, depth and station at the point where it was paused), DONE (after the last
+ * item: thrusters neutral, the robot surfaces on its buoyancy), FAULT (a sensor failed while
+ * swimming: thrusters neutral, so the robot surfaces; it stays there until disarmed).
+ * Wrench: surge Fx = drag(v_sp) + m_eff (v_sp - u) / CTL_SPEED_TAU_S (feedforward through
+ * the navigation's drag law, plus a pull towards the set speed); sway 0; Fz from the depth
+ * PID plus BUOY_FF; Mx, My from the roll and pitch PIDs towards level; Mz from the yaw PID
+ * (off with YAW_PID_EN 0). Anti-windup: the mixer's saturation flags of each axis.
+ */
+#ifndef SUR_CTL_H
+#define SUR_CTL_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "guide.h"
+#include "hal.h"
+#include "mix.h"
+#include "nav.h"
+#include "params.h"
+#include "pid.h"
+#include "sense.h"
+
+#define CTL_SPEED_TAU_S 1.0f
+
+enum { CTL_EV_NONE = 0, CTL_EV_REACHED = 1, CTL_EV_DONE = 2, CTL_EV_FAULT_IMU = 4, CTL_EV_FAULT_DEPTH = 8 };
+
+typedef struct {
+    sense_t sense;
+    nav_t nav;
+    nav_cfg_t nav_cfg;
+    guide_t guide;
+    pid_loop_t roll, pitch, yaw, depth;
+    mix_t mix;
+    uint16_t pulse_us[HAL_PWM_COUNT];
+    float wrench[MIX_AXES];
+    uint8_t mode;              /* SUR_MODE */
+    uint16_t seq;              /* item being swum */
+    uint16_t reached_seq;      /* the last item reached (for MISSION_ITEM_REACHED) */
+    float hold_x, hold_y;      /* HOLD: where */
+    uint32_t last_tick_ms;
+} ctl_t;
+
+void ctl_init(ctl_t *c, const params_t *p, uint32_t now_ms);
+
+/* Gains and settings from the parameters (after a PARAM_SET). */
+void ctl_configure(ctl_t *c, const params_t *p);
+
+/* Why a mission cannot start now (a sensor), or NULL when it can. */
+const SUR_FLASH char *ctl_start_blocker(const ctl_t *c, const params_t *p, uint32_t now_ms);
+
+/* Starts swimming item seq (the origin is the present position: the start point). */
+void ctl_start(ctl_t *c, const params_t *p, const guide_item_t *item, uint16_t seq);
+
+/* Goes on to item seq (the next one). */
+void ctl_next(ctl_t *c, const guide_item_t *item, uint16_t seq);
+
+/* Mode changes from commands. */
+void ctl_set_mode(ctl_t *c, uint8_t mode);
+
+/* One 50 Hz step; returns CTL_EV_* bits of what happened. */
+uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s);
+
+#endif /* SUR_CTL_H */

@@ -1,0 +1,86 @@
+/* guide.c - see guide.h. */
+#include "guide.h"
+
+#include <math.h>
+#include "fmath.h"
+#include "pid.h"
+
+#define TWO_PI_F 6.28318530717959f
+#define LOS_MIN_M 0.03f /* closer than this the bearing means nothing: keep the heading */
+
+void guide_start(guide_t *g, const guide_item_t *item, float yaw_now)
+{
+    g->phase = GUIDE_GOTO;
+    g->item = *item;
+    g->t_phase_s = 0.0f;
+    g->turned_rad = 0.0f;
+    g->yaw_sp = yaw_now;
+    g->yaw_hold = yaw_now;
+    g->yaw_rate_ff = 0.0f;
+    g->surge_sp = 0.0f;
+    g->depth_sp = item->z;
+}
+
+bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, float yaw, float dt_s, bool *finished)
+{
+    *finished = false;
+    float dx = g->item.x - x, dy = g->item.y - y, dz = g->item.z - z;
+    float dh = sqrtf(dx * dx + dy * dy);
+    g->dist_m = sqrtf(dh * dh + dz * dz);
+    g->depth_sp = g->item.z;
+    g->t_phase_s += dt_s;
+    switch (g->phase) {
+    case GUIDE_GOTO: {
+        if (g->dist_m <= g->item.accept_m) {
+            g->phase = g->item.turns > 0.0f ? GUIDE_ROTATE : GUIDE_HOLD;
+            g->t_phase_s = 0.0f;
+            g->yaw_hold = yaw;
+            g->yaw_sp = yaw;
+            g->surge_sp = 0.0f;
+            return true;
+        }
+        if (dh > LOS_MIN_M) {
+            g->yaw_sp = atan2f(dy, dx);
+        }
+        float err = pid_wrap_pi(g->yaw_sp - yaw);
+        float v = c->cruise_mps;
+        if (dh < c->slow_r_m && c->slow_r_m > 0.0f) {
+            v = c->cruise_mps * dh / c->slow_r_m;
+            if (v < c->v_min_mps) {
+                v = c->v_min_mps;
+            }
+        }
+        float k = cosf(err);
+        g->surge_sp = k > 0.0f ? v * k : 0.0f;
+        g->yaw_rate_ff = 0.0f;
+        return false;
+    }
+    case GUIDE_HOLD:
+        g->surge_sp = 0.0f;
+        g->yaw_sp = g->yaw_hold;
+        if (g->t_phase_s >= g->item.hold_s) {
+            *finished = true;
+        }
+        return false;
+    case GUIDE_ROTATE: {
+        g->surge_sp = 0.0f;
+        float goal = g->item.turns * TWO_PI_F;
+        float step = c->rot_rate_rps * dt_s;
+        if (g->turned_rad + step >= goal) {
+            step = goal - g->turned_rad;
+        }
+        g->turned_rad += step;
+        g->yaw_sp = pid_wrap_pi(g->yaw_sp + step);
+        g->yaw_rate_ff = g->turned_rad < goal ? c->rot_rate_rps : 0.0f;
+        if (g->turned_rad >= goal && f_abs(pid_wrap_pi(g->yaw_sp - yaw)) < 0.15f) {
+            *finished = true;
+        }
+        return false;
+    }
+    case GUIDE_DONE:
+    default:
+        g->surge_sp = 0.0f;
+        g->yaw_rate_ff = 0.0f;
+        return false;
+    }
+}

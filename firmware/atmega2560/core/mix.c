@@ -1,0 +1,193 @@
+/* mix.c - see mix.h. */
+#include "mix.h"
+#include "hal.h"
+
+#include <math.h>
+#include <string.h>
+#include "fmath.h"
+
+#define PI_F 3.14159265358979f
+#define DEG(d) ((float)(d) * (PI_F / 180.0f))
+#define T_EPS_N 0.01f /* below this a unit is off and its servo stays */
+
+/* The geometry of SUR IV (DESIGN.md): front-right, rear-right, rear-left, front-left. */
+static const SUR_FLASH mix_unit_t frame[MIX_UNITS] = {
+    {DEG(45), 0.16f, 0.08f},
+    {DEG(135), 0.16f, 0.08f},
+    {DEG(225), 0.16f, 0.08f},
+    {DEG(315), 0.16f, 0.08f},
+};
+
+void mix_frame(uint8_t i, mix_unit_t *u)
+{
+    *u = frame[i < MIX_UNITS ? i : 0];
+}
+
+/* Column j of B: the wrench of a unit force in component j. */
+static void column(uint8_t j, float col[MIX_AXES])
+{
+    mix_unit_t u = frame[j / 2u];
+    float s = sinf(u.azimuth_rad), c = cosf(u.azimuth_rad);
+    if ((j & 1u) == 0) { /* tangential: force t = (-s, c, 0) at r = (R c, R s, h); r x t */
+        col[0] = -s; col[1] = c; col[2] = 0.0f;
+        col[3] = -u.h_m * c; col[4] = -u.h_m * s; col[5] = u.r_m;
+    } else {             /* vertical: force z = (0, 0, 1); r x z */
+        col[0] = 0.0f; col[1] = 0.0f; col[2] = 1.0f;
+        col[3] = u.r_m * s; col[4] = -u.r_m * c; col[5] = 0.0f;
+    }
+}
+
+int mix_init(mix_t *x, float t_max_n)
+{
+    memset(x, 0, sizeof *x);
+    x->t_max_n = t_max_n;
+    for (uint8_t i = 0; i < MIX_UNITS; i++) {
+        x->alpha_rad[i] = PI_F / 2.0f;
+    }
+    float (*b)[2u * MIX_UNITS] = x->b;
+    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
+        float col[MIX_AXES];
+        column(j, col);
+        for (uint8_t r = 0; r < MIX_AXES; r++) {
+            b[r][j] = col[r];
+        }
+    }
+    /* a = B B^T | I, Gauss-Jordan with partial pivoting -> (B B^T)^-1 */
+    float a[MIX_AXES][2u * MIX_AXES];
+    for (uint8_t r = 0; r < MIX_AXES; r++) {
+        for (uint8_t c = 0; c < MIX_AXES; c++) {
+            float acc = 0.0f;
+            for (uint8_t k = 0; k < 2u * MIX_UNITS; k++) {
+                acc += b[r][k] * b[c][k];
+            }
+            a[r][c] = acc;
+            a[r][MIX_AXES + c] = (r == c) ? 1.0f : 0.0f;
+        }
+    }
+    for (uint8_t p = 0; p < MIX_AXES; p++) {
+        uint8_t best = p;
+        for (uint8_t r = (uint8_t)(p + 1u); r < MIX_AXES; r++) {
+            if (f_abs(a[r][p]) > f_abs(a[best][p])) {
+                best = r;
+            }
+        }
+        if (f_abs(a[best][p]) < 1e-6f) {
+            return -1;
+        }
+        if (best != p) {
+            for (uint8_t c = 0; c < 2u * MIX_AXES; c++) {
+                float t = a[p][c];
+                a[p][c] = a[best][c];
+                a[best][c] = t;
+            }
+        }
+        float inv = 1.0f / a[p][p];
+        for (uint8_t c = 0; c < 2u * MIX_AXES; c++) {
+            a[p][c] *= inv;
+        }
+        for (uint8_t r = 0; r < MIX_AXES; r++) {
+            if (r != p && a[r][p] != 0.0f) {
+                float f = a[r][p];
+                for (uint8_t c = 0; c < 2u * MIX_AXES; c++) {
+                    a[r][c] -= f * a[p][c];
+                }
+            }
+        }
+    }
+    /* M = B^T (B B^T)^-1 */
+    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
+        for (uint8_t c = 0; c < MIX_AXES; c++) {
+            float acc = 0.0f;
+            for (uint8_t k = 0; k < MIX_AXES; k++) {
+                acc += b[k][j] * a[k][MIX_AXES + c];
+            }
+            x->m[j][c] = acc;
+        }
+    }
+    return 0;
+}
+
+static uint16_t pulse(float frac)
+{
+    if (!(frac > 0.0f)) {
+        return 1000u;
+    }
+    if (frac > 1.0f) {
+        frac = 1.0f;
+    }
+    return (uint16_t)(1000.0f + 1000.0f * frac + 0.5f);
+}
+
+void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * MIX_UNITS])
+{
+    float w[MIX_AXES];
+    for (uint8_t k = 0; k < MIX_AXES; k++) {
+        w[k] = f_isfinite(wrench[k]) ? wrench[k] : 0.0f;
+    }
+    float u[2u * MIX_UNITS];
+    bool clipped = false;
+    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
+        float acc = 0.0f;
+        for (uint8_t k = 0; k < MIX_AXES; k++) {
+            acc += x->m[j][k] * w[k];
+        }
+        if ((j & 1u) && acc < 0.0f) {
+            acc = 0.0f; /* the nozzles push down only */
+            clipped = true;
+        }
+        u[j] = acc;
+    }
+    float worst = 0.0f;
+    float t2[MIX_UNITS];
+    for (uint8_t i = 0; i < MIX_UNITS; i++) {
+        t2[i] = u[2u * i] * u[2u * i] + u[2u * i + 1u] * u[2u * i + 1u];
+        if (t2[i] > worst) {
+            worst = t2[i];
+        }
+    }
+    float scale = 1.0f;
+    float tmax2 = x->t_max_n * x->t_max_n;
+    if (worst > tmax2) {
+        scale = x->t_max_n / sqrtf(worst);
+    }
+    x->sat_pos = x->sat_neg = 0;
+    for (uint8_t k = 0; k < MIX_AXES; k++) {
+        bool flag = scale < 1.0f || (clipped && (k == 2u || k == 3u || k == 4u));
+        if (flag && w[k] > 0.0f) {
+            x->sat_pos |= (uint8_t)(1u << k);
+        } else if (flag && w[k] < 0.0f) {
+            x->sat_neg |= (uint8_t)(1u << k);
+        }
+    }
+    for (uint8_t k = 0; k < MIX_AXES; k++) {
+        x->achieved[k] = 0.0f;
+    }
+    for (uint8_t i = 0; i < MIX_UNITS; i++) {
+        float ft = u[2u * i] * scale, fz = u[2u * i + 1u] * scale;
+        float t = sqrtf(t2[i]) * scale;
+        x->thrust_n[i] = t;
+        if (t > T_EPS_N) {
+            x->alpha_rad[i] = atan2f(fz, ft); /* fz >= 0: in [0, pi] */
+        }
+        if (t > T_EPS_N) { /* what the unit gives (an idle unit gives nothing) */
+            for (uint8_t k = 0; k < MIX_AXES; k++) {
+                x->achieved[k] += x->b[k][2u * i] * ft + x->b[k][2u * i + 1u] * fz;
+            }
+        }
+        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] / PI_F);
+        pulse_us[HAL_PWM_MOTOR0 + i] = t > T_EPS_N ? pulse(t / x->t_max_n) : 1000u;
+    }
+}
+
+void mix_neutral(mix_t *x, uint16_t pulse_us[2u * MIX_UNITS])
+{
+    for (uint8_t i = 0; i < MIX_UNITS; i++) {
+        x->thrust_n[i] = 0.0f;
+        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] / PI_F);
+        pulse_us[HAL_PWM_MOTOR0 + i] = 1000u;
+    }
+    for (uint8_t k = 0; k < MIX_AXES; k++) {
+        x->achieved[k] = 0.0f;
+    }
+    x->sat_pos = x->sat_neg = 0;
+}

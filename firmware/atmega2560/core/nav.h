@@ -1,0 +1,62 @@
+/*
+ * nav.h - where the robot is: attitude from the IMU, depth from the pressure sensor, the
+ * horizontal position by dead reckoning, as the paper does (section 4.2: distance and angle
+ * from the start), with a speed model driven by the thrust the mixer really commands.
+ *
+ * Attitude: the JY901's roll and pitch; yaw in W is the IMU's yaw minus its value at the
+ * mission start plus NAV_YAW0 (the robot is put in the water at the start point facing
+ * NAV_YAW0; the IMU's yaw zero is its power-on heading). Depth of the centre: the sensor's
+ * depth plus DEPTH_OFS (the sensor sits that far above the centre).
+ * Speed: surge u from m_eff du/dt = F_x - (k_l u + k_q u|u|) with the achieved body force
+ * F_x (mixer) and the drag coefficients as parameters (the same law the guidance inverts);
+ * sway likewise. Position: x, y integrate the body velocity rotated by yaw. The water's
+ * current and any unmodelled force are not seen: the horizontal error grows with the path,
+ * and the honest figure is sigma_h = NAV_DR_ERR * path + NAV_DR_ERR0 (a parameter the lab
+ * fits in the pool; the simulator's campaigns measure it). The vertical sigma is the
+ * sensor's, a parameter too.
+ */
+#ifndef SUR_NAV_H
+#define SUR_NAV_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+typedef struct {
+    float m_eff_kg;     /* mass plus added mass */
+    float k_lin, k_quad; /* drag: N/(m/s), N/(m/s)^2 */
+    float yaw0_w_rad;   /* NAV_YAW0 */
+    float depth_ofs_m;  /* DEPTH_OFS */
+    float dr_err, dr_err0, z_sigma_m;
+} nav_cfg_t;
+
+typedef struct {
+    float roll, pitch, yaw;   /* rad; yaw in W */
+    float rate[3];            /* body rates, rad/s */
+    float x, y, z;            /* W, m (z: depth of the centre) */
+    float u, v;               /* body surge / sway speed, m/s */
+    float vx, vy, vz;         /* W velocity, m/s */
+    float path_m;             /* dead-reckoned path since the reset */
+    float sigma_h_m, sigma_z_m;
+    float yaw_imu_ref;        /* IMU yaw at the last position reset */
+    float z_last;             /* for vz */
+    bool have_att, have_depth;
+} nav_t;
+
+void nav_init(nav_t *n);
+
+/* Start point: position (0, 0), path 0, yaw referenced to the IMU's present yaw. */
+void nav_reset_origin(nav_t *n, const nav_cfg_t *c);
+
+/* New IMU attitude (body Euler angles, IMU yaw) and rates. */
+void nav_attitude(nav_t *n, const nav_cfg_t *c, const float euler_rad[3], const float rate_rps[3]);
+
+/* New sensor depth, m. */
+void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s);
+
+/* Dead reckoning over dt with the achieved body forces Fx, Fy (N). */
+void nav_propagate(nav_t *n, const nav_cfg_t *c, float fx_n, float fy_n, float dt_s);
+
+/* The surge force that holds speed u against the drag law (the guidance's feedforward). */
+float nav_drag_n(const nav_cfg_t *c, float u);
+
+#endif /* SUR_NAV_H */

@@ -1,0 +1,94 @@
+/* telem.c - see telem.h. */
+#include "telem.h"
+#include "app.h"
+
+#include <string.h>
+
+void telem_init(telem_t *t)
+{
+    for (uint8_t i = 0; i < TEL_STREAMS; i++) {
+        t->countdown[i] = (uint8_t)(5u + 3u * i); /* spread the streams over the ticks */
+    }
+}
+
+/* Ticks between two frames of a stream at hz (0: never). */
+static uint8_t period(float hz)
+{
+    if (!(hz > 0.0f)) {
+        return 0;
+    }
+    float n = (float)APP_TICK_HZ / hz;
+    return n < 1.0f ? 1u : (n > 250.0f ? 250u : (uint8_t)(n + 0.5f));
+}
+
+static bool due(telem_t *t, uint8_t s, float hz)
+{
+    uint8_t per = period(hz);
+    if (per == 0) {
+        return false;
+    }
+    if (t->countdown[s] > 1u) {
+        t->countdown[s]--;
+        return false;
+    }
+    t->countdown[s] = per;
+    return true;
+}
+
+static void attitude(const ctl_t *c, const link_t *l, uint32_t now_ms)
+{
+    mavlink_message_t msg;
+    if (!link_can_send(l, MAVLINK_MSG_ID_ATTITUDE_LEN)) {
+        return;
+    }
+    mavlink_msg_attitude_pack_chan(SUR_SYSID, SUR_COMPID, l->chan, &msg, now_ms, c->nav.roll, c->nav.pitch, c->nav.yaw,
+                                   c->nav.rate[0], c->nav.rate[1], c->nav.rate[2]);
+    (void)link_send(l, &msg);
+}
+
+static void position(const ctl_t *c, const link_t *l, uint32_t now_ms)
+{
+    mavlink_message_t msg;
+    if (!link_can_send(l, MAVLINK_MSG_ID_LOCAL_POSITION_NED_LEN)) {
+        return;
+    }
+    mavlink_msg_local_position_ned_pack_chan(SUR_SYSID, SUR_COMPID, l->chan, &msg, now_ms, c->nav.x, c->nav.y, c->nav.z,
+                                             c->nav.vx, c->nav.vy, c->nav.vz);
+    (void)link_send(l, &msg);
+}
+
+void telem_tick(telem_t *t, const ctl_t *c, const params_t *p, const link_t *host, const link_t *camera, uint32_t now_ms)
+{
+    mavlink_message_t msg;
+    if (due(t, TEL_ATT, params_get(p, PARAM_TEL_ATT_HZ))) {
+        attitude(c, host, now_ms);
+    }
+    if (due(t, TEL_POS, params_get(p, PARAM_TEL_POS_HZ))) {
+        position(c, host, now_ms);
+    }
+    if (due(t, TEL_EST, params_get(p, PARAM_TEL_POS_HZ) / 5.0f) && link_can_send(host, MAVLINK_MSG_ID_ESTIMATOR_STATUS_LEN)) {
+        mavlink_msg_estimator_status_pack_chan(SUR_SYSID, SUR_COMPID, host->chan, &msg, (uint64_t)now_ms * 1000u,
+                                               ESTIMATOR_ATTITUDE | ESTIMATOR_VELOCITY_HORIZ | ESTIMATOR_POS_HORIZ_REL
+                                                   | ESTIMATOR_POS_VERT_ABS | ESTIMATOR_PRED_POS_HORIZ_REL,
+                                               0, 0, 0, 0, 0, 0, c->nav.sigma_h_m, c->nav.sigma_z_m);
+        (void)link_send(host, &msg);
+    }
+    if (due(t, TEL_SRV, params_get(p, PARAM_TEL_SRV_HZ)) && link_can_send(host, MAVLINK_MSG_ID_SERVO_OUTPUT_RAW_LEN)) {
+        const uint16_t *u = c->pulse_us;
+        mavlink_msg_servo_output_raw_pack_chan(SUR_SYSID, SUR_COMPID, host->chan, &msg, now_ms * 1000u, 0, u[0], u[1], u[2],
+                                               u[3], u[4], u[5], u[6], u[7], 0, 0, 0, 0, 0, 0, 0, 0);
+        (void)link_send(host, &msg);
+    }
+    if (due(t, TEL_PRS, params_get(p, PARAM_TEL_PRS_HZ)) && link_can_send(host, MAVLINK_MSG_ID_SCALED_PRESSURE_LEN)) {
+        const ms5837_t *b = &c->sense.baro;
+        float p_hpa = (float)b->p_mbar10 / 10.0f;
+        float diff = b->readings >= MS5837_SURFACE_SAMPLES ? p_hpa - b->p_surface_pa / 100.0f : 0.0f;
+        mavlink_msg_scaled_pressure_pack_chan(SUR_SYSID, SUR_COMPID, host->chan, &msg, now_ms, p_hpa, diff,
+                                              (int16_t)b->temp_c100, 0);
+        (void)link_send(host, &msg);
+    }
+    if (due(t, TEL_CAM, params_get(p, PARAM_TEL_CAM_HZ))) {
+        attitude(c, camera, now_ms);
+        position(c, camera, now_ms);
+    }
+}
