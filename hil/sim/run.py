@@ -163,12 +163,37 @@ class _Recorder:
             if self._last_p is not None:
                 self.path_length += float(np.linalg.norm(p - self._last_p))
             self._last_p = p.copy()
-            for tg in self.targets:
-                d = float(np.linalg.norm(p - tg["p"]))
-                if d < tg["miss"]:
-                    tg["miss"] = d
-                if tg["t"] is None and d <= tg["radius"]:
-                    tg["t"] = w.t
+
+
+def score_targets(targets: list[dict], truth, t0: float, t1: float) -> None:
+    """Fills each target's ``t`` (first entry into its acceptance sphere) and ``miss`` (true
+    closest approach) from the truth rows (t, x, y, z, ...) in the mission window [t0, t1],
+    in mission order: target k is looked for only after target k-1 was reached (or, if it
+    was missed, after its closest approach), and an entry needs the robot outside the sphere
+    first, so the return to the start is not "reached" while the robot waits at the start."""
+    tr = np.asarray(truth, dtype=float)
+    if tr.size == 0:
+        return
+    tr = tr[(tr[:, 0] >= t0 - 1e-9) & (tr[:, 0] <= t1 + 1e-9)]
+    since = 0
+    for tg in targets:
+        seg = tr[since:]
+        if len(seg) == 0:
+            break
+        d = np.linalg.norm(seg[:, 1:4] - tg["p"], axis=1)
+        k_min = int(np.argmin(d))
+        tg["miss"] = float(d[k_min])
+        outside = np.nonzero(d > tg["radius"])[0]
+        inside = np.nonzero(d <= tg["radius"])[0]
+        if len(outside):                 # an entry: inside after having been outside
+            inside = inside[inside > outside[0]]
+        else:
+            inside = inside[:0]
+        if len(inside):
+            tg["t"] = float(seg[inside[0], 0])
+            since += int(inside[0])
+        else:
+            since += k_min
 
 
 def _set_param(link, mav, name: str, value: float, t_clock) -> float | None:
@@ -289,6 +314,8 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         link.close()
 
     complete = tele.complete_t is not None and start_t is not None
+    if start_t is not None:
+        score_targets(rec.targets, rec.truth, start_t, tele.complete_t if complete else world.t)
     if complete:
         result = "collision" if rec.collisions else "complete"
     elif tele.fault_t is not None and start_t is not None:
