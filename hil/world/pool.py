@@ -3,7 +3,7 @@ scenario's disturbances, and the obstacles' motion and clearance.
 
 Walls and floor push on the robot's collision sphere (R_B) with a one-sided spring-damper; a
 contact is counted once from the moment the sphere touches a wall or the floor until it is
-clear again by 1 mm (``contacts``, per surface in ``contacts_by_surface``). The surface is not
+clear again by 5 mm (``contacts``, per surface in ``contacts_by_surface``). The surface is not
 a contact: buoyancy (hil.world.robot) handles it. Obstacles move as written and exert no force
 (they are counted, not felt: a collision is a report entry, see SCENARIO.md).
 
@@ -21,7 +21,7 @@ import numpy as np
 
 __all__ = ["PoolEnv", "ObstacleTrack", "clearance_to_solid"]
 
-_RELEASE_M = 1e-3  # a contact ends when the sphere is this far clear
+_RELEASE_M = 5e-3  # a contact ends when the sphere is this far clear
 
 
 class ObstacleTrack:
@@ -87,7 +87,7 @@ class PoolEnv:
     """The water and the walls. bounds: ((x0, x1), (y0, y1), (0, depth)) in W."""
 
     def __init__(self, bounds, robot_radius_m: float, disturbance, seed: int, dt: float,
-                 obstacles=(), stiffness: float = 2000.0, damping: float = 100.0):
+                 obstacles=(), stiffness: float = 2000.0, damping: float = 300.0):
         self.bounds = [tuple(map(float, b)) for b in bounds]
         self.r = float(robot_radius_m)
         self.k, self.c = stiffness, damping

@@ -91,7 +91,7 @@ class RobotParams:
     jet_reaction_torque_nm_per_n: float = 0.0  # modelled as zero (see the module docstring)
     # pool contacts (walls, floor): one-sided spring-damper on the collision sphere
     contact_stiffness_n_per_m: float = 2000.0
-    contact_damping_n_per_mps: float = 100.0
+    contact_damping_n_per_mps: float = 300.0   # about critical for 12 kg on 2000 N/m
 
     @property
     def hull_volume_m3(self) -> float:
