@@ -388,7 +388,7 @@ def _validate(doc: dict, path: Path) -> Scenario:
 
 
 # ---------------------------------------------------------------------- overrides
-def parse_override(text: str, file: str = "--set") -> tuple[str, Any]:
+def parse_override(text: str, file: str = "<scenario>") -> tuple[str, Any]:
     """``KEY=VALUE`` -> (dotted key, TOML value). Raises ScenarioError."""
     key, eq, value = text.partition("=")
     key = key.strip()
@@ -401,7 +401,7 @@ def parse_override(text: str, file: str = "--set") -> tuple[str, Any]:
                                        f"--set '{key}=\"...\"')") from None
 
 
-def apply_override(doc: dict, key: str, value, file: str = "--set") -> None:
+def apply_override(doc: dict, key: str, value, file: str = "<scenario>") -> None:
     """Sets the dotted ``key`` in the parsed document (tables created as needed; a list
     element is named by its index, ``obstacle.1.radius_m``)."""
     parts = key.split(".")
@@ -412,7 +412,7 @@ def apply_override(doc: dict, key: str, value, file: str = "--set") -> None:
         here = ".".join(parts[:depth + 1])
         if isinstance(node, list):
             if not p.isdigit() or int(p) >= len(node):
-                raise ScenarioError(file, key, f"{here}: no element {p} (the list has {len(node)})")
+                raise ScenarioError(file, key, f"--set: {here}: no element {p} (the list has {len(node)})")
             node = node[int(p)]
         elif isinstance(node, dict):
             if p not in node:
@@ -423,7 +423,7 @@ def apply_override(doc: dict, key: str, value, file: str = "--set") -> None:
     last = parts[-1]
     if isinstance(node, list):
         if not last.isdigit() or int(last) >= len(node):
-            raise ScenarioError(file, key, f"no element {last} (the list has {len(node)})")
+            raise ScenarioError(file, key, f"--set: no element {last} (the list has {len(node)})")
         node[int(last)] = value
     elif isinstance(node, dict):
         node[last] = value
@@ -440,8 +440,8 @@ def loads(text: str, path="<scenario>", overrides=()) -> Scenario:
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(str(path), "", f"not valid TOML: {e}") from None
     for o in overrides:
-        k, v = o if isinstance(o, tuple) else parse_override(o)
-        apply_override(doc, k, v)
+        k, v = o if isinstance(o, tuple) else parse_override(o, str(path))
+        apply_override(doc, k, v, str(path))
     return _validate(doc, path)
 
 

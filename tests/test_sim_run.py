@@ -1,0 +1,298 @@
+"""`sur-sim run`: the orchestration end to end on the real firmware (native build and the AVR
+image), the output files' formats, the command line's exit codes, and - with a pure-Python
+stand-in robot, ONLY for the bookkeeping - the end rules and the report's figures."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hil import cli
+from hil.scenario import load, loads
+from hil.sim.backend import Backend
+from hil.sim.run import run_world
+from sur import dialect
+
+REPO = Path(__file__).resolve().parents[1]
+SCEN = REPO / "hil" / "scenarios"
+REPORT_KEYS = {"scenario", "backend", "seed", "camera", "avoid", "sim_time_s", "wall_time_s", "result", "targets",
+               "path_length_m", "mission_time_s", "min_clearance_m", "collisions", "end_position_error_m", "firmware"}
+TRUTH_MIN = "t_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_mps,vy_mps,vz_mps".split(",")
+
+
+def read_csv(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def tlog_messages(path) -> list[tuple[float, str, int]]:
+    """(t_s, type, source system) of every packet, read by pymavlink's mavutil with the project
+    dialect (in a subprocess: mavutil keeps its dialect in a module global)."""
+    code = f"""
+import json, sys
+sys.path.insert(0, {str(REPO / 'host')!r})
+from sur import dialect
+from pymavlink import mavutil
+mavutil.mavlink = dialect.load()
+m = mavutil.mavlink_connection({str(path)!r})
+out = []
+while True:
+    msg = m.recv_match()
+    if msg is None:
+        break
+    if msg.get_type() != "BAD_DATA":
+        out.append((msg._timestamp, msg.get_type(), msg.get_srcSystem()))
+print(json.dumps(out))
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    return json.loads(res.stdout)
+
+
+# ---------------------------------------------------------------------- the real firmware
+@pytest.mark.native
+def test_native_run_end_to_end_writes_every_file(tmp_path):
+    out = tmp_path / "run"
+    rc = cli.main(["run", str(SCEN / "tour6_4_3.toml"), "--out", str(out), "--set", "sim.duration_s=12.0",
+                   "--seed", "4"])
+    assert rc == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert REPORT_KEYS <= set(rep)
+    assert (rep["backend"], rep["seed"], rep["camera"], rep["avoid"]) == ("native", 4, "off", "none")
+    # today's firmware takes the mission and the start but does not swim: a timeout
+    assert rep["host"]["mission_upload"] == "accepted" and rep["host"]["mission_items"] == 7
+    assert rep["host"]["arm"] == "MAV_RESULT_ACCEPTED" and rep["host"]["start"] == "MAV_RESULT_ACCEPTED"
+    assert rep["host"]["params"]["WP_RADIUS"] == {"sent": 0.25, "robot": 0.25}
+    assert rep["result"] == "timeout" and rep["sim_time_s"] == pytest.approx(12.0)
+    assert [t["seq"] for t in rep["targets"]] == list(range(7))
+    assert rep["targets"][-1]["accept_m"] == 0.10 and rep["targets"][0]["accept_m"] == 0.25
+    assert not any(t["reached"] for t in rep["targets"])
+    assert rep["collisions"] == 0 and rep["contacts"] == 0 and rep["min_clearance_m"] is None
+    assert rep["mission_time_s"] == pytest.approx(12.0 - rep["mission_start_t_s"], abs=1e-6)
+    # truth at 50 Hz, the plant floats (thrusters off) from the surface down to 0.05 m
+    head, rows = read_csv(out / "truth.csv")
+    assert head[:10] == TRUTH_MIN
+    t = [float(r[0]) for r in rows]
+    assert t[0] == 0.0 and t[1] == pytest.approx(0.02) and t[-1] == pytest.approx(12.0)
+    assert float(rows[-1][3]) == pytest.approx(0.05, abs=0.01)
+    assert max(abs(float(r[1])) + abs(float(r[2])) for r in rows) == 0.0
+    head, rows = read_csv(out / "obstacles.csv")
+    assert head == "t_s,id,shape,x_m,y_m,z_m,radius_m,height_m".split(",") and rows == []
+    # host.tlog: both directions, MAVProxy's layout, read by mavutil with the project dialect
+    msgs = tlog_messages(out / "host.tlog")
+    kinds_robot = {k for _, k, s in msgs if s == 1}
+    kinds_host = {k for _, k, s in msgs if s == 255}
+    assert {"HEARTBEAT", "SUR_STATUS", "MISSION_REQUEST_INT", "MISSION_ACK", "COMMAND_ACK", "PARAM_VALUE"} <= kinds_robot
+    assert {"MISSION_COUNT", "MISSION_ITEM_INT", "COMMAND_LONG", "PARAM_SET"} <= kinds_host
+    stamps = [m[0] for m in msgs]
+    assert stamps == sorted(stamps) and 0.0 < stamps[0] < 1.5 and stamps[-1] <= 12.0
+    assert sum(1 for _, k, s in msgs if k == "HEARTBEAT" and s == 1) == pytest.approx(12, abs=1)
+    assert (out / "camera.tlog").stat().st_size == 0
+    assert (out / "track.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.native
+def test_native_run_is_deterministic_for_a_seed(tmp_path):
+    scn = load(SCEN / "stability_4_1.toml", ["sim.duration_s=4.0", "sensors.depth.sigma_m=0.01"])
+    from hil.sim.run import run_scenario
+    a = run_scenario(scn, tmp_path / "a")
+    b = run_scenario(scn, tmp_path / "b")
+    for k in ("result", "targets", "path_length_m", "mission_time_s", "mission_start_t_s", "tlog_packets"):
+        assert a[k] == b[k]
+    assert (tmp_path / "a" / "truth.csv").read_bytes() == (tmp_path / "b" / "truth.csv").read_bytes()
+    assert (tmp_path / "a" / "host.tlog").read_bytes() == (tmp_path / "b" / "host.tlog").read_bytes()
+
+
+@pytest.mark.avr
+def test_avr_run_end_to_end(tmp_path):
+    rc = cli.main(["run", str(SCEN / "tour12_4_3.toml"), "--backend", "avr", "--out", str(tmp_path),
+                   "--set", "sim.duration_s=8.0"])
+    assert rc == 0
+    rep = json.loads((tmp_path / "report.json").read_text())
+    assert rep["backend"] == "avr" and rep["result"] == "timeout"
+    assert rep["host"]["mission_upload"] == "accepted" and rep["host"]["mission_items"] == 11
+    assert rep["host"]["start"] == "MAV_RESULT_ACCEPTED"
+    # the real image measures its 50 Hz step in cycles
+    assert rep["firmware"]["status_messages"] >= 6 and rep["firmware"]["step_cycles_max"] > 1000
+
+
+@pytest.mark.native
+def test_host_link_lost_before_the_heartbeat(tmp_path):
+    scn = load(SCEN / "tour6_4_3.toml", ["sim.duration_s=6.0", "faults.host_link_lost_at_s=0.0"])
+    from hil.sim.run import run_scenario
+    rep = run_scenario(scn, tmp_path)
+    assert rep["faults_injected"] == {"host_link_lost_at_s": 0.0}
+    assert rep["host"]["heartbeat"] is False and "no HEARTBEAT" in rep["host"]["errors"][0]
+    assert rep["result"] == "timeout" and rep["mission_time_s"] is None
+    assert (tmp_path / "host.tlog").stat().st_size == 0
+
+
+# ---------------------------------------------------------------------- the command line
+def test_bad_scenario_exits_2_naming_key_and_file_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "never"
+    rc = cli.main(["run", str(SCEN / "tour6_4_3.toml"), "--out", str(out), "--set", "obstacle.1.velocity_mps=[0,1,0]"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "obstacle.1.velocity_mps" in err and "tour6_4_3.toml" in err
+    assert not out.exists()
+    rc = cli.main(["run", str(tmp_path / "absent.toml"), "--out", str(out)])
+    assert rc == 2 and "absent.toml" in capsys.readouterr().err
+
+
+def test_camera_render_without_the_camera_emulation_is_an_internal_failure(tmp_path, capsys):
+    rc = cli.main(["run", str(SCEN / "tour6_4_3.toml"), "--out", str(tmp_path / "o"), "--set", 'sim.camera="render"'])
+    assert rc == 1 and "sim.camera" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------- bookkeeping (stand-in)
+class StandInRobot:
+    """A PURE-PYTHON STAND-IN for the firmware, for the orchestration's bookkeeping only (end
+    rules, report figures). It accepts every parameter, mission and command; after the start
+    it gives the four thrusters the forward configuration for swim_s, then reports the
+    mission DONE (or FAULT). It is never used in place of the firmware's closed loop."""
+
+    def __init__(self, swim_s: float, end_mode: int = 3, estimate=(1.0, 2.0, 3.0)):
+        self.mav_mod = dialect.load()
+        self.tx = self.mav_mod.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.rx = self.mav_mod.MAVLink(None)
+        self.rx.robust_parsing = True
+        self.t = 0.0
+        self.out = bytearray()
+        self.swim_s, self.end_mode, self.estimate = swim_s, end_mode, estimate
+        self.start_t = None
+        self.n_items = 0
+        self.mode = 0
+        self._next_hb = 0.5
+        self._next_pos = 0.5
+
+    time_s = property(lambda self: self.t)
+
+    def _send(self, msg):
+        self.out += msg.pack(self.tx)
+
+    def feed(self, uart, data):
+        if uart != 0:
+            return
+        m = self.mav_mod
+        for msg in self.rx.parse_buffer(bytes(data)) or []:
+            k = msg.get_type()
+            if k == "PARAM_SET":
+                self._send(m.MAVLink_param_value_message(msg.param_id.encode(), msg.param_value, 9, 3, 0))
+            elif k == "PARAM_REQUEST_READ":
+                self._send(m.MAVLink_param_value_message(msg.param_id.encode(), 0.25, 9, 3, 0))
+            elif k == "MISSION_COUNT":
+                self.n_items = msg.count
+                self._send(m.MAVLink_mission_request_int_message(255, 190, 0, 0))
+            elif k == "MISSION_ITEM_INT":
+                if msg.seq + 1 < self.n_items:
+                    self._send(m.MAVLink_mission_request_int_message(255, 190, msg.seq + 1, 0))
+                else:
+                    self._send(m.MAVLink_mission_ack_message(255, 190, 0, 0))
+            elif k == "COMMAND_LONG":
+                if msg.command == m.MAV_CMD_MISSION_START:
+                    self.start_t, self.mode = self.t, 1
+                self._send(m.MAVLink_command_ack_message(msg.command, 0, 0, 0, 255, 190))
+
+    def take(self, uart):
+        if uart != 0:
+            return b""
+        out, self.out = bytes(self.out), bytearray()
+        return out
+
+    def run_seconds(self, s):
+        m = self.mav_mod
+        self.t += s
+        if self.start_t is not None and self.mode == 1 and self.t >= self.start_t + self.swim_s:
+            self.mode = self.end_mode
+        if self.t >= self._next_hb:
+            self._next_hb += 1.0
+            self._send(m.MAVLink_heartbeat_message(12, 0, 0, self.mode, 3, 3))
+            self._send(m.MAVLink_sur_status_message(int(self.t * 1000), 1234 if self.mode else 1000, self.n_items,
+                                                    0, 0, 0, 0, 0, self.mode, 0, 1))
+        if self.t >= self._next_pos:
+            self._next_pos += 0.1
+            self._send(m.MAVLink_local_position_ned_message(int(self.t * 1000), *self.estimate, 0, 0, 0))
+
+    def actuators(self):
+        if self.mode == 1:
+            return [2000.0, 2000.0, 1000.0, 1000.0], [2000.0] * 4
+        return [0.0] * 4, [0.0] * 4
+
+    def ms5837(self, d1, d2, present):
+        pass
+
+    def uart_baud(self, uart):
+        return 9600.0
+
+
+STANDIN_SCENARIO = """
+[sim]
+duration_s = 120.0
+camera = "off"
+[robot]
+start_m = [0.0, 0.0, 0.05]
+[mission]
+targets_m = [[0.8, 0.0, 0.05]]
+[[obstacle]]
+position_m = [1.5, 0.6, 0.05]
+radius_m = 0.1
+"""
+
+
+def test_bookkeeping_mission_complete_ends_the_run_10_s_later(tmp_path):
+    scn = loads(STANDIN_SCENARIO, tmp_path / "standin.toml")
+    robot = StandInRobot(swim_s=6.0)
+    rep = run_world(scn, Backend(robot, "stand-in"), tmp_path)
+    assert rep["backend_missing"] == ["inject_hang"]
+    start = rep["mission_start_t_s"]
+    assert rep["result"] == "complete"
+    # DONE is seen in the first SUR_STATUS after start + 6 s (1 Hz): the run ends 10 s later
+    assert rep["mission_complete_t_s"] - (start + 6.0) < 1.0 + 1e-9
+    assert rep["sim_time_s"] == pytest.approx(rep["mission_complete_t_s"] + 10.0, abs=0.003)
+    assert rep["mission_time_s"] == pytest.approx(rep["mission_complete_t_s"] - start, abs=1e-6)
+    head, rows = read_csv(tmp_path / "truth.csv")
+    p = [(float(r[0]), float(r[1]), float(r[2]), float(r[3])) for r in rows]
+    win = [q for q in p if start <= q[0] <= rep["mission_complete_t_s"]]
+    # the path over the mission window: the 2 ms path against the 50 Hz polyline of truth.csv
+    poly = sum(math.dist(a[1:], b[1:]) for a, b in zip(win, win[1:]))
+    assert rep["path_length_m"] == pytest.approx(poly, rel=0.01)
+    assert all(abs(q[2]) < 1e-12 for q in p)            # nothing sideways: a straight surge
+    assert 1.0 < rep["path_length_m"] < 2.2
+    tg, home = rep["targets"]
+    assert tg["reached"] and tg["miss_m"] < 0.05 and start < tg["t_s"] < start + 6.0
+    # the return to the start is looked for after the target was reached (entering its 0.25 m
+    # sphere at x = 0.55): never approached again, missed by those 0.55 m
+    assert not home["reached"] and home["miss_m"] == pytest.approx(0.55, abs=0.02)
+    # obstacle (r 0.1) at (1.5, 0.6, 0.05): the closest centre distance minus R_B 0.27 and r 0.1
+    closest = min(math.dist(q[1:], (1.5, 0.6, 0.05)) for q in p)
+    assert rep["min_clearance_m"] == pytest.approx(closest - 0.37, abs=0.005) and rep["collisions"] == 0
+    assert 0.6 - 0.37 <= rep["min_clearance_m"] < 0.35
+    # the estimate (1, 2, 3) against the truth at the end
+    x_end = float(rows[-1][1])
+    assert rep["end_position_error_m"][0] == pytest.approx(1.0 - x_end, abs=0.01)
+    assert rep["end_position_error_m"][1] == pytest.approx(2.0, abs=1e-6)
+    assert rep["firmware"]["step_cycles_max"] == 1234
+
+
+def test_bookkeeping_fault_ends_the_run_60_s_later(tmp_path):
+    scn = loads(STANDIN_SCENARIO, tmp_path / "standin.toml")
+    rep = run_world(scn, Backend(StandInRobot(swim_s=2.0, end_mode=4), "stand-in"), tmp_path)
+    assert rep["result"] == "fault" and rep["mission_complete_t_s"] is None
+    assert rep["sim_time_s"] == pytest.approx(rep["fault_t_s"] + 60.0, abs=0.003)
+
+
+def test_bookkeeping_collision_counts_separate_contacts(tmp_path):
+    text = STANDIN_SCENARIO.replace("position_m = [1.5, 0.6, 0.05]", "position_m = [1.0, 0.2, 0.05]")
+    scn = loads(text, tmp_path / "standin.toml")
+    rep = run_world(scn, Backend(StandInRobot(swim_s=7.0), "stand-in"), tmp_path)
+    # passing 0.2 m beside a 0.1 m ball with R_B 0.27 (and rising on its way): one contact
+    assert rep["collisions"] == 1 and rep["result"] == "collision"
+    _, rows = read_csv(tmp_path / "truth.csv")
+    closest = min(math.dist([float(v) for v in r[1:4]], (1.0, 0.2, 0.05)) for r in rows)
+    assert rep["min_clearance_m"] == pytest.approx(closest - 0.37, abs=0.005) and rep["min_clearance_m"] < 0
