@@ -170,6 +170,9 @@ class StandInRobot:
         self.mode = 0
         self._next_hb = 0.5
         self._next_pos = 0.5
+        self.fed: dict[int, list] = {}
+        self.depth_calls: list = []
+        self.hang_t = None
 
     time_s = property(lambda self: self.t)
 
@@ -177,6 +180,7 @@ class StandInRobot:
         self.out += msg.pack(self.tx)
 
     def feed(self, uart, data):
+        self.fed.setdefault(uart, []).append((self.t, bytes(data)))
         if uart != 0:
             return
         m = self.mav_mod
@@ -225,7 +229,10 @@ class StandInRobot:
         return [0.0] * 4, [0.0] * 4
 
     def ms5837(self, d1, d2, present):
-        pass
+        self.depth_calls.append((self.t, d1, d2, present))
+
+    def inject_hang(self):
+        self.hang_t = self.t
 
     def uart_baud(self, uart):
         return 9600.0
@@ -249,7 +256,7 @@ def test_bookkeeping_mission_complete_ends_the_run_10_s_later(tmp_path):
     scn = loads(STANDIN_SCENARIO, tmp_path / "standin.toml")
     robot = StandInRobot(swim_s=6.0)
     rep = run_world(scn, Backend(robot, "stand-in"), tmp_path)
-    assert rep["backend_missing"] == ["inject_hang"]
+    assert rep["backend_missing"] == []
     start = rep["mission_start_t_s"]
     assert rep["result"] == "complete"
     # DONE is seen in the first SUR_STATUS after start + 6 s (1 Hz): the run ends 10 s later
@@ -296,3 +303,37 @@ def test_bookkeeping_collision_counts_separate_contacts(tmp_path):
     _, rows = read_csv(tmp_path / "truth.csv")
     closest = min(math.dist([float(v) for v in r[1:4]], (1.0, 0.2, 0.05)) for r in rows)
     assert rep["min_clearance_m"] == pytest.approx(closest - 0.37, abs=0.005) and rep["min_clearance_m"] < 0
+
+
+def test_bookkeeping_faults_fire_at_their_times(tmp_path):
+    text = STANDIN_SCENARIO.replace("[[obstacle]]", """[faults]
+imu_silent_at_s = 2.0
+depth_fail_at_s = 3.0
+hang_at_s = 4.0
+[sensors]
+depth = { sigma_m = 0.0 }
+[[obstacle]]""").replace("duration_s = 120.0", "duration_s = 6.0")
+    scn = loads(text, tmp_path / "standin.toml")
+    robot = StandInRobot(swim_s=100.0)
+    rep = run_world(scn, Backend(robot, "stand-in"), tmp_path)
+    assert rep["faults_injected"] == {"imu_silent_at_s": 2.0, "depth_fail_at_s": 3.0, "hang_at_s": 4.0}
+    assert robot.hang_t == pytest.approx(4.0)
+    imu = [t for t, d in robot.fed[2] if d]
+    # 10 Hz x 44 bytes at 9600 baud until the IMU went silent at 2.0 s, nothing after
+    assert imu and max(imu) <= 2.0 + 1e-9 and sum(len(d) for t, d in robot.fed[2]) == 20 * 44
+    # the depth sensor: present at 50 Hz, then absent from 3.0 s on; raw values for ~0.05 m
+    present = [c for c in robot.depth_calls if c[3]]
+    assert all(c[0] < 3.0 + 1e-9 for c in present) and not robot.depth_calls[-1][3]
+    from hil.sensors.ms5837 import compensate
+    assert compensate(present[0][1], present[0][2]) == (2000, round((101325 + 997 * 9.80665 * 0.05) / 10))
+
+
+def test_line_at_another_baud_carries_garbage():
+    import numpy as np
+    from hil.sim.world import line_carry
+    rng = np.random.default_rng(1)
+    data = bytes(range(100))
+    assert line_carry(data, 115200, 115200 * 1.02, rng) == data       # within the 4.5 % tolerance
+    assert line_carry(data, 9600, None, rng) == data                  # backend cannot say: as sent
+    bad = line_carry(data, 9600, 115200, rng)
+    assert bad != data[:len(bad)] and 1150 <= len(bad) <= 1201
