@@ -337,3 +337,43 @@ def test_line_at_another_baud_carries_garbage():
     assert line_carry(data, 9600, None, rng) == data                  # backend cannot say: as sent
     bad = line_carry(data, 9600, 115200, rng)
     assert bad != data[:len(bad)] and 1150 <= len(bad) <= 1201
+
+
+class FakeCamera:
+    """A stand-in camera runner for the hook's plumbing only: one SUR_OBSTACLE a second."""
+
+    def __init__(self):
+        m = dialect.load()
+        self.m = m
+        self.tx = m.MAVLink(None, srcSystem=1, srcComponent=100)
+        self.next_t = 0.5
+        self.out = b""
+        self.seen_obstacles = None
+        self.heard = 0
+
+    def from_autopilot(self, data):
+        self.heard += len(data)
+
+    def advance(self, t, pose, obstacles):
+        assert set(pose) == {"p", "q", "v"}
+        self.seen_obstacles = [(o.shape, o.colour_rgb, tuple(p)) for o, p in obstacles]
+        if t >= self.next_t:
+            self.next_t += 1.0
+            self.out += self.m.MAVLink_sur_obstacle_message(int(t * 1000), 1, 0, 0, 0, 0, 0, 0.1, 0.1, 0.01, 0.01,
+                                                            0.01, 0, 0).pack(self.tx)
+
+    def to_autopilot(self):
+        out, self.out = self.out, b""
+        return out
+
+
+def test_camera_hook_is_served_on_usart1_and_logged(tmp_path):
+    text = STANDIN_SCENARIO.replace("[[obstacle]]", "[faults]\ncamera_silent_at_s = 3.2\n[[obstacle]]") \
+                           .replace("duration_s = 120.0", "duration_s = 6.0")
+    scn = loads(text, tmp_path / "standin.toml")
+    robot, cam = StandInRobot(swim_s=100.0), FakeCamera()
+    rep = run_world(scn, Backend(robot, "stand-in"), tmp_path, camera=cam)
+    # packets at 0.5, 1.5, 2.5 s reach USART1 and camera.tlog; after 3.2 s none is carried
+    assert rep["tlog_packets"]["camera"] == 3
+    assert [round(t, 3) for t, d in robot.fed[1] if d] == [0.5, 1.5, 2.5]
+    assert cam.seen_obstacles == [("sphere", (220, 40, 40), (1.5, 0.6, 0.05))]

@@ -380,7 +380,11 @@ def _write_csv(path: Path, header, rows) -> None:
 
 
 def run_scenario(scn: Scenario, out_dir, backend: str | None = None, camera_factory=None, progress=None) -> dict:
-    """Power on the scenario's backend (or ``backend``), run, close. Raises SimError."""
+    """Power on the scenario's backend (or ``backend``), run, close. Raises SimError.
+    camera_factory(scn) -> runner (hil.sim.camera); default: the one registered for sim.camera."""
+    if camera_factory is None:
+        from .camera import factory_for
+        camera_factory = factory_for(scn.sim.camera)
     if scn.sim.camera != "off" and camera_factory is None:
         raise SimError(f"{scn.path}: sim.camera = {scn.sim.camera!r} needs the camera emulation, which this "
                        f"build does not have yet; run with --set 'sim.camera=\"off\"'")

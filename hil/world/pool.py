@@ -30,6 +30,7 @@ class ObstacleTrack:
     def __init__(self, ob, pool_depth_m: float):
         self.shape = ob.shape
         self.radius_m = float(ob.radius_m)
+        self.colour_rgb = tuple(ob.color_rgb)
         self.p0 = np.asarray(ob.position_m, dtype=float)
         self.v = np.asarray(ob.velocity_mps, dtype=float)
         self.path = None if ob.path is None else np.asarray(ob.path, dtype=float)
