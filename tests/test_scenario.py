@@ -194,3 +194,24 @@ def test_random_bad_values_always_name_their_key(kv):
     with pytest.raises(sc.ScenarioError) as e:
         sc.loads(base, "/tmp/bad.toml", overrides=[(key, value)])
     assert e.value.key == key and e.value.file == "/tmp/bad.toml"
+
+
+def test_paper_scenarios_encode_the_experiments():
+    from sur import wpl
+    s42 = sc.load(SCEN_DIR / "waypoints_4_2.toml")
+    items = wpl.read(s42.mission.waypoints)
+    assert [(it.x, it.y) for it in items] == [(1.25, 0.0), (2.5, 0.0), (2.5, 1.5), (1.25, 1.5), (0.0, 1.5)]
+    # self-rotation at A and D: NAV_LOITER_TURNS, one turn, radius 0
+    assert [it.command for it in items] == [18, 16, 16, 18, 16]
+    assert all(it.param1 == 1.0 and it.param3 == 0.0 for it in items if it.command == 18)
+    assert s42.robot.params["WP_RADIUS"] == 0.25
+    t6, t12 = sc.load(SCEN_DIR / "tour6_4_3.toml"), sc.load(SCEN_DIR / "tour12_4_3.toml")
+    from sur.plan import POOL_6, POOL_12
+    assert [list(p) for p in t6.mission.targets_m] == POOL_6.tolist()
+    assert [list(p) for p in t12.mission.targets_m] == POOL_12.tolist()
+    assert t6.mission.final_accept_m == t12.mission.final_accept_m == 0.10
+    s41, s41off = sc.load(SCEN_DIR / "stability_4_1.toml"), sc.load(SCEN_DIR / "stability_4_1_no_yaw_pid.toml")
+    (leg,) = wpl.read(s41.mission.waypoints)
+    assert math.hypot(leg.x, leg.y) == pytest.approx(2.7) and 2.7 / s41.robot.params["CRUISE_SPD"] == pytest.approx(18.0)
+    assert (s41.robot.params["YAW_PID_EN"], s41off.robot.params["YAW_PID_EN"]) == (1.0, 0.0)
+    assert s41off.disturbance == s41.disturbance and s41.disturbance.force_n != (0.0, 0.0, 0.0)
