@@ -83,6 +83,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("sur-sim: interrupted", file=sys.stderr)
         return 1
+    except Exception as e:     # a bug or a backend failure (e.g. the AVR core halted): exit 1
+        import traceback
+        traceback.print_exc()
+        print(f"sur-sim: internal error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
