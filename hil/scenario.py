@@ -347,6 +347,12 @@ def _validate(doc: dict, path: Path) -> Scenario:
             wp = wp if wp.is_absolute() else path.parent / wp
             if not wp.is_file():
                 raise ScenarioError(file, "mission.waypoints", f"no such file: {wp}")
+            from sur import wpl
+            from sur.errors import SurError
+            try:
+                wpl.read(wp)
+            except SurError as e:
+                raise ScenarioError(file, "mission.waypoints", str(e)) from None
             m["waypoints"] = wp
         else:
             m["targets_m"] = _points(file, "mission.targets_m", mraw["targets_m"], 3, "x, y, z")

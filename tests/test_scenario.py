@@ -81,6 +81,15 @@ def test_missing_file_is_a_scenario_error(tmp_path):
         sc.load(tmp_path / "absent.toml")
 
 
+def test_a_malformed_waypoints_file_names_the_key(tmp_path):
+    (tmp_path / "m.waypoints").write_text("QGC WPL 110\n0\t0\t1\t16\n")
+    f = tmp_path / "s.toml"
+    f.write_text('[mission]\nwaypoints = "m.waypoints"\n')
+    with pytest.raises(sc.ScenarioError) as e:
+        sc.load(f)
+    assert e.value.key == "mission.waypoints" and "12 fields" in str(e.value)
+
+
 def test_waypoints_path_is_relative_to_the_scenario(tmp_path):
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "m.waypoints").write_text("QGC WPL 110\n")

@@ -196,7 +196,7 @@ def score_targets(targets: list[dict], truth, t0: float, t1: float) -> None:
             since += k_min
 
 
-def _set_param(link, mav, name: str, value: float, t_clock) -> float | None:
+def _set_param(link, mav, name: str, value: float) -> float | None:
     """PARAM_SET and the robot's PARAM_VALUE (the value now in force), None when it never
     answered (an unknown name: the protocol's convention)."""
     for _ in range(2):
@@ -271,7 +271,7 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
             host["heartbeat"] = True
             wanted = {AVOID_PARAM: AVOID_CODES[scn.sim.avoid], **scn.robot.params}
             for name, value in wanted.items():
-                host["params"][name] = {"sent": value, "robot": _set_param(link, mav, name, value, world)}
+                host["params"][name] = {"sent": value, "robot": _set_param(link, mav, name, value)}
             host["wp_radius_m"] = _read_param(link, mav, "WP_RADIUS")
             if items:
                 from sur import mission
