@@ -179,3 +179,27 @@ def test_random_disturbance_is_seeded_and_has_its_sigma():
     xs = np.array(xs)
     # stationary Gauss-Markov with tau 1 s over 40 s: the sample std is within ~20 % of 0.5 N
     assert xs.std() == pytest.approx(0.5, rel=0.25)
+
+
+def test_obstacle_solids_distance_and_motion():
+    from hil.scenario import Obstacle
+    from hil.world import ObstacleTrack, clearance_to_solid
+    c = np.array([1.0, 1.0, 0.3])
+    assert clearance_to_solid("sphere", c, 0.1, 0.2, (1.5, 1.0, 0.3)) == pytest.approx(0.4)
+    # hemisphere, flat face up at z = 0.3 (z down): above the face the disc is closest
+    assert clearance_to_solid("hemisphere", c, 0.1, 0.1, (1.0, 1.0, 0.1)) == pytest.approx(0.2)
+    assert clearance_to_solid("hemisphere", c, 0.1, 0.1, (1.3, 1.0, 0.0)) == pytest.approx(math.hypot(0.2, 0.3))
+    assert clearance_to_solid("hemisphere", c, 0.1, 0.1, (1.0, 1.0, 0.6)) == pytest.approx(0.2)
+    # vertical cylinder of height 0.2 centred on c: side, top, inside
+    assert clearance_to_solid("cylinder", c, 0.1, 0.2, (1.5, 1.0, 0.35)) == pytest.approx(0.4)
+    assert clearance_to_solid("cylinder", c, 0.1, 0.2, (1.0, 1.0, 0.0)) == pytest.approx(0.2)
+    assert clearance_to_solid("cylinder", c, 0.1, 0.2, (1.05, 1.0, 0.3)) == 0.0
+    # a full-depth cylinder ignores z; a path is linear between points and then held
+    cyl = ObstacleTrack(Obstacle(shape="cylinder", position_m=(1.0, 1.0, 0.9)), pool_depth_m=1.0)
+    assert cyl.height_m == 1.0 and cyl.position(5.0)[2] == 0.5
+    mov = ObstacleTrack(Obstacle(path=((0.0, 0.0, 1.5, 0.2), (20.0, 1.5, 1.0, 0.2))), pool_depth_m=1.0)
+    assert mov.position(10.0) == pytest.approx([0.75, 1.25, 0.2])
+    assert mov.position(99.0) == pytest.approx([1.5, 1.0, 0.2])
+    assert mov.velocity(10.0) == pytest.approx([0.075, -0.025, 0.0]) and mov.velocity(30.0) == pytest.approx([0, 0, 0])
+    lin = ObstacleTrack(Obstacle(position_m=(1.5, 0.0, 0.2), velocity_mps=(0.0, 0.1, 0.0)), pool_depth_m=1.0)
+    assert lin.position(3.0) == pytest.approx([1.5, 0.3, 0.2]) and lin.height_m == 0.25

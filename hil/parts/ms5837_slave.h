@@ -15,6 +15,20 @@
  *   - reading past the prepared bytes, or with nothing prepared, returns 0x00;
  *   - any other command byte is acknowledged and ignored.
  * Functions that return bool return the ACK (true) or NACK (false) the part would drive.
+ *
+ * Hooking it to simavr's TWI (as simavr's examples/parts/i2c_eeprom.c does), in the handler of
+ * the AVR's TWI_IRQ_OUTPUT with v = avr_twi_msg_irq_t and addr8 = v.u.twi.addr (7-bit address
+ * << 1 | R/W), now_us from the cycle count:
+ *   if (msg & TWI_COND_STOP)  ms5837_slave_stop(s);
+ *   if (msg & TWI_COND_START) if (ms5837_slave_start(s, addr8 >> 1, addr8 & 1, now_us))
+ *                                 raise TWI_IRQ_INPUT avr_twi_irq_msg(TWI_COND_ACK, addr8, 1);
+ *   if (msg & TWI_COND_WRITE) if (ms5837_slave_write(s, v.u.twi.data, now_us))
+ *                                 raise TWI_IRQ_INPUT avr_twi_irq_msg(TWI_COND_ACK, addr8, 1);
+ *   if (msg & TWI_COND_READ)  raise TWI_IRQ_INPUT avr_twi_irq_msg(TWI_COND_READ, addr8,
+ *                                 ms5837_slave_read(s, now_us));
+ * (check "addressed" first as the example's `selected`: a START to another address leaves
+ * the part unaddressed, and it then ACKs nothing.) The native port calls the same four
+ * functions from its TWI HAL.
  */
 #ifndef MS5837_SLAVE_H
 #define MS5837_SLAVE_H
