@@ -377,3 +377,13 @@ def test_camera_hook_is_served_on_usart1_and_logged(tmp_path):
     assert rep["tlog_packets"]["camera"] == 3
     assert [round(t, 3) for t, d in robot.fed[1] if d] == [0.5, 1.5, 2.5]
     assert cam.seen_obstacles == [("sphere", (220, 40, 40), (1.5, 0.6, 0.05))]
+
+
+@pytest.mark.native
+def test_a_run_shorter_than_the_setup_still_reports_its_targets(tmp_path):
+    from hil.sim.run import run_scenario
+    rep = run_scenario(load(SCEN / "waypoints_4_2.toml", ["sim.duration_s=0.01"]), tmp_path)
+    assert rep["result"] == "timeout" and rep["sim_time_s"] == pytest.approx(0.01)
+    assert rep["host"]["heartbeat"] is False and rep["mission_time_s"] is None
+    assert [t["seq"] for t in rep["targets"]] == [0, 1, 2, 3, 4]
+    assert rep["targets"][0]["accept_m"] == 0.10       # a loiter item: the robot's WP_RADIUS (not read yet)

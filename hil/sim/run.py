@@ -265,6 +265,7 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
     items = mission_items(scn)
     start_t = None
     over = False
+    targets_set = False
     try:
         try:
             link.wait_heartbeat(3.0)
@@ -292,6 +293,7 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         world.host_rx = None                    # the host stops listening; the tlog goes on
         ser.rx.clear()
         rec.set_targets(items, host["wp_radius_m"] or DEFAULT_WP_RADIUS_M)
+        targets_set = True
         if start_t is not None:
             rec._last_p = world.state.p.copy()
         # ---- the run proper
@@ -313,6 +315,8 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         cam_tlog.close()
         link.close()
 
+    if not targets_set:                         # the time ran out during the setup
+        rec.set_targets(items, host["wp_radius_m"] or DEFAULT_WP_RADIUS_M)
     complete = tele.complete_t is not None and start_t is not None
     if start_t is not None:
         score_targets(rec.targets, rec.truth, start_t, tele.complete_t if complete else world.t)
