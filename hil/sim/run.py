@@ -246,6 +246,7 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
     world.tap_up = PacketTap(host_tlog)
     world.tap_down = PacketTap(host_tlog, tele)
     world.camera_tap = PacketTap(cam_tlog)
+    world.camera_tap_down = PacketTap(cam_tlog)
     world.observers.append(rec)
     next_progress = [0.0]
 

@@ -91,7 +91,8 @@ class World:
         self.host_rx = None             # a SimSerial's rx buffer, once the host is attached
         self.tap_up = None              # PacketTaps for host.tlog (host -> robot, robot -> host)
         self.tap_down = None
-        self.camera_tap = None
+        self.camera_tap = None          # PacketTaps for camera.tlog (camera -> robot, robot -> camera)
+        self.camera_tap_down = None
         self.observers = []             # f(world) after every slice
         self._next_depth = 0.0
         self._fault_times = sorted((t, name) for name, t in vars(scn.faults).items() if t is not None)
@@ -165,7 +166,9 @@ class World:
         # the camera link (hook: advance(t, pose, obstacles), to_autopilot(), from_autopilot(bytes))
         up_cam = self.fw.take(UART_CAMERA)
         if self.camera is not None:
-            self.camera.from_autopilot(up_cam)
+            if up_cam and self.camera_up and self.camera_tap_down is not None:
+                self.camera_tap_down.feed(self.t, up_cam)
+            self.camera.from_autopilot(up_cam if self.camera_up else b"")
             self.camera.advance(self.t, self.pose(), [(o, o.position(self.t)) for o in self.env.obstacles])
             data = self.camera.to_autopilot()
             if data and self.camera_up:
