@@ -377,6 +377,9 @@ def test_camera_hook_is_served_on_usart1_and_logged(tmp_path):
     assert rep["tlog_packets"]["camera"] == 3
     assert [round(t, 3) for t, d in robot.fed[1] if d] == [0.5, 1.5, 2.5]
     assert cam.seen_obstacles == [("sphere", (220, 40, 40), (1.5, 0.6, 0.05))]
+    head, rows = read_csv(tmp_path / "obstacles.csv")
+    assert [float(r[0]) for r in rows] == pytest.approx([k / 10 for k in range(61)])
+    assert rows[0][1:] == ["0", "sphere", "1.500000", "0.600000", "0.050000", "0.100000", "0.200000"]
 
 
 @pytest.mark.native

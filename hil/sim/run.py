@@ -129,6 +129,7 @@ class _Recorder:
         self._last_p = None
         self.targets: list[dict] = []       # {seq, p, radius, miss, t}
         self._sample(world)
+        self._sample_obstacles(world)
 
     def set_targets(self, items, wp_radius: float) -> None:
         for seq, it in enumerate(items):
@@ -136,6 +137,11 @@ class _Recorder:
                 r = it.param2 if it.command == 16 and it.param2 > 0 else wp_radius
                 self.targets.append({"seq": seq, "p": np.array([it.x, it.y, it.z]), "radius": float(r),
                                      "miss": math.inf, "t": None})
+
+    def _sample_obstacles(self, w: World) -> None:
+        for i, o in enumerate(w.env.obstacles):
+            c = o.position(w.t)
+            self.obstacles.append((w.t, i, o.shape, *c.tolist(), o.radius_m, o.height_m))
 
     def _sample(self, w: World) -> None:
         s = w.state
@@ -148,9 +154,7 @@ class _Recorder:
         if w.k % self.truth_every == 0:
             self._sample(w)
         if w.k % self.obst_every == 0:
-            for i, o in enumerate(w.env.obstacles):
-                c = o.position(w.t)
-                self.obstacles.append((w.t, i, o.shape, *c.tolist(), o.radius_m, o.height_m))
+            self._sample_obstacles(w)
         if w.env.obstacles:
             for i, c in enumerate(w.env.clearances(p, w.t)):
                 self.min_clearance = min(self.min_clearance, c)
