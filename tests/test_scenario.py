@@ -169,7 +169,7 @@ def scenarios(draw):
                        disturbance=dist, sensors=sc.Sensors(imu=imu), faults=faults)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
 def test_valid_scenarios_round_trip_through_toml(s):
     assert sc.loads(sc.dumps(s), s.path) == s
@@ -195,7 +195,7 @@ BAD = {
 }
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(st.sampled_from(sorted(BAD)).flatmap(lambda k: st.tuples(st.just(k), BAD[k])))
 def test_random_bad_values_always_name_their_key(kv):
     key, value = kv

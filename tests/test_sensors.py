@@ -139,7 +139,7 @@ def test_prom_has_a_valid_crc4_and_the_30ba_version():
     assert crc4(bad) != w[0] >> 12
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(depth=st.floats(0.0, 1.0), temp=st.floats(0.0, 35.0))
 def test_forward_of_inverse_is_within_one_lsb(depth, temp):
     p = pressure_pa(depth)
