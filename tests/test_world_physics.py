@@ -82,9 +82,9 @@ def test_at_rest_with_thrusters_off_it_floats_up_to_float_depth():
     s = RobotState(p=np.array([0.0, 0.0, 0.40]))
     # fully submerged the net force is +0.8 N up: a = -0.8 / (7.9 + 4.078) m/s^2
     assert m.specific_force_b(s, 0.0)[2] == pytest.approx(-G - 0.8 / (7.9 + P.added_mass_kg), rel=1e-9)
-    run(m, s, 90.0)
-    assert s.p[2] == pytest.approx(0.05, abs=0.002)
-    assert abs(s.v[2]) < 0.005
+    run(m, s, 40.0)
+    assert s.p[2] == pytest.approx(0.05, abs=0.001)
+    assert abs(s.v[2]) < 0.001
     # out of the water it falls with g * m / (m + m_a) (added mass kept constant, documented)
     s3 = RobotState(p=np.array([0.0, 0.0, -0.3]))
     assert m.buoyancy_n(-0.3) == 0.0
@@ -96,8 +96,8 @@ def test_float_depth_follows_the_parameter():
     m = RobotModel(p)
     assert m.buoyancy_n(-0.02) == pytest.approx(p.weight_n, rel=1e-9)
     s = RobotState(p=np.array([0.0, 0.0, 0.05]))
-    run(m, s, 45.0)
-    assert s.p[2] == pytest.approx(-0.02, abs=0.002)
+    run(m, s, 30.0)
+    assert s.p[2] == pytest.approx(-0.02, abs=0.001)
 
 
 def test_roll_disturbance_decays_by_the_restoring_moment():

@@ -26,7 +26,11 @@ The model, with every number in :class:`RobotParams`:
   and Cd = 0.8: a sphere at the robot's Reynolds number (1e4..1e5) has Cd ~0.47, the
   protruding units and legs make it bluffer; 0.8 is what the brief and similar small ROVs
   measure. Plus a small linear term 2 N/(m/s) (skin friction and wave making at low speed),
-  which keeps the decay finite near zero speed. Rotational damping per axis
+  which keeps the decay finite near zero speed. While the hull pierces the surface, a heave
+  damping of 20 N/(m/s) times the waterplane's share of the equator (1 - e^2, e the
+  waterline's height across the equivalent sphere) stands for wave radiation: a floating
+  sphere's heave (105 N/m on 12 kg, 3 rad/s) is then damped at zeta ~0.09 at the float
+  depth (waterline at e = 0.88: 4.5 N/(m/s)) instead of the linear drag's ~0.03. Rotational damping per axis
   0.15 N m/(rad/s) linear + 0.02 N m/(rad/s)^2 quadratic (roll damping ratio ~0.25).
 - Thrusters: unit i at azimuth psi_i (45, 135, 225, 315 deg from +x towards +y), position
   r_i = (R cos psi_i, R sin psi_i, h), R = 0.16 m, h = 0.08 m; tangential direction
@@ -77,6 +81,7 @@ class RobotParams:
     drag_linear_n_per_mps: float = 2.0
     rot_damping_lin_nm_per_rps: float = 0.15
     rot_damping_quad_nm_per_rps2: float = 0.02
+    surface_heave_damping_n_per_mps: float = 20.0   # wave radiation while piercing the surface
     water_density_kgm3: float = 997.0
     # thrusters (the firmware's mixer uses the same frame table)
     thruster_azimuth_deg: tuple[float, float, float, float] = (45.0, 135.0, 225.0, 315.0)
@@ -264,6 +269,9 @@ class RobotModel:
         fx = -k * ux + r00 * fbx + r01 * fby + r02 * fbz
         fy = -k * uy + r10 * fbx + r11 * fby + r12 * fbz
         fz = -k * uz + r20 * fbx + r21 * fby + r22 * fbz + prm.weight_n - self.buoyancy_n(pz)
+        e = (pz + self.d_off) / prm.hull_radius_m          # waterline across the equivalent sphere
+        if -1.0 < e < 1.0:
+            fz -= prm.surface_heave_damping_n_per_mps * (1.0 - e * e) * vz
         mx, my, mz = m_thr_b
         # gravity at the CG (0, 0, zg) in B: zg e_z x (R^T W e_z) = zg W (-R[2,1], R[2,0], 0)
         gz = prm.cg_below_cb_m * prm.weight_n
