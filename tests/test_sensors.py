@@ -214,3 +214,71 @@ def test_slave_conversion_time_and_read_once(part):
     b = read_n(lib, s, 3, t + 70_600)
     assert b[0] << 16 | b[1] << 8 | b[2] == 6815414
     assert [lib.ms5837_slave_conversion_us(i) for i in range(6)] == [600, 1170, 2280, 4540, 9040, 18080]
+
+
+class SlaveReference:
+    """The slave's documented rules, in Python, for the property test below."""
+
+    CONV = (600, 1170, 2280, 4540, 9040, 18080)
+
+    def __init__(self, prom):
+        self.prom, self.d1, self.d2 = prom, 0, 0
+        self.busy_until = 0
+        self.conv = None            # (value, done_us)
+        self.valid = None
+        self.out = []
+
+    def command(self, cmd, now):
+        if now < self.busy_until:
+            return None             # NACK on the address
+        if self.conv is not None and now >= self.conv[1]:
+            self.valid, self.conv = self.conv[0], None
+        if cmd == 0x1E:
+            self.busy_until, self.conv, self.valid, self.out = now + 2800, None, None, []
+        elif 0xA0 <= cmd <= 0xAE and cmd % 2 == 0:
+            w = self.prom[(cmd - 0xA0) // 2]
+            self.out = [w >> 8, w & 0xFF]
+        elif (0x40 <= cmd <= 0x4A or 0x50 <= cmd <= 0x5A) and cmd % 2 == 0:
+            self.conv = (self.d1 if cmd < 0x50 else self.d2, now + self.CONV[(cmd & 0x0F) >> 1])
+            self.valid, self.out = None, []
+        elif cmd == 0x00:
+            v = self.valid if self.valid is not None else 0
+            self.valid = None
+            self.out = [v >> 16 & 0xFF, v >> 8 & 0xFF, v & 0xFF]
+        return True
+
+    def read(self, n):
+        out = (self.out + [0] * n)[:n]
+        self.out = []
+        return out
+
+
+commands = st.sampled_from([0x1E, 0x00, 0x40, 0x44, 0x48, 0x4A, 0x50, 0x52, 0x58, 0x5A, 0xA0, 0xA6, 0xAE, 0x37])
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(st.lists(st.tuples(commands, st.integers(0, 25_000), st.integers(0, 3)), min_size=1, max_size=25),
+       st.integers(0, 2 ** 24 - 1), st.integers(0, 2 ** 24 - 1))
+def test_slave_follows_its_rules_for_any_command_sequence(part, seq, d1, d2):
+    lib = part.lib
+    s = new_slave(part)
+    lib.ms5837_slave_set_raw(s, d1, d2)
+    ref = SlaveReference(prom_words())
+    ref.d1, ref.d2 = d1, d2
+    now = 0
+    for cmd, gap_us, n_read in seq:
+        now += gap_us
+        want = ref.command(cmd, now)
+        ack = lib.ms5837_slave_start(s, 0x76, False, now)
+        assert ack == (want is not None)
+        if not ack:
+            continue
+        assert lib.ms5837_slave_write(s, cmd, now)
+        lib.ms5837_slave_stop(s)
+        if n_read:
+            ack = lib.ms5837_slave_start(s, 0x76, True, now)
+            assert ack == (now >= ref.busy_until)      # right after a reset: busy, no ACK
+            if ack:
+                got = [lib.ms5837_slave_read(s, now) for _ in range(n_read)]
+                lib.ms5837_slave_stop(s)
+                assert got == ref.read(n_read)
