@@ -128,7 +128,7 @@ def test_host_link_lost_before_the_heartbeat(tmp_path):
     scn = load(SCEN / "tour6_4_3.toml", ["sim.duration_s=6.0", "faults.host_link_lost_at_s=0.0"])
     from hil.sim.run import run_scenario
     rep = run_scenario(scn, tmp_path)
-    assert rep["faults_injected"] == {"host_link_lost_at_s": 0.0}
+    assert rep["faults_injected"] == {"host_link_lost_at_s": 0.0} and rep["faults_not_applied"] == []
     assert rep["host"]["heartbeat"] is False and "no HEARTBEAT" in rep["host"]["errors"][0]
     assert rep["result"] == "timeout" and rep["mission_time_s"] is None
     assert (tmp_path / "host.tlog").stat().st_size == 0
@@ -317,6 +317,7 @@ depth = { sigma_m = 0.0 }
     robot = StandInRobot(swim_s=100.0)
     rep = run_world(scn, Backend(robot, "stand-in"), tmp_path)
     assert rep["faults_injected"] == {"imu_silent_at_s": 2.0, "depth_fail_at_s": 3.0, "hang_at_s": 4.0}
+    assert rep["faults_not_applied"] == []
     assert robot.hang_t == pytest.approx(4.0)
     imu = [t for t, d in robot.fed[2] if d]
     # 10 Hz x 44 bytes at 9600 baud until the IMU went silent at 2.0 s, nothing after

@@ -359,6 +359,8 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
                      "status_messages": len(steps)},
         "mission_start_t_s": start_t, "mission_complete_t_s": tele.complete_t, "fault_t_s": tele.fault_t,
         "host": host, "faults_injected": world.faults_fired,
+        "faults_not_applied": sorted(f for f, need in (("hang_at_s", "inject_hang"), ("depth_fail_at_s", "ms5837"))
+                                     if f in world.faults_fired and need in backend.missing),
         "backend_missing": backend.missing, "bytes_dropped": {"imu": backend.dropped[2], "camera": backend.dropped[1],
                                                               "host": backend.dropped[0]},
         "imu": {"baud": world.jy.baud, "rate_hz": world.jy.rate_hz, "commands": len(world.jy.commands)},
