@@ -391,3 +391,16 @@ def test_a_run_shorter_than_the_setup_still_reports_its_targets(tmp_path):
     assert rep["host"]["heartbeat"] is False and rep["mission_time_s"] is None
     assert [t["seq"] for t in rep["targets"]] == [0, 1, 2, 3, 4]
     assert rep["targets"][0]["accept_m"] == 0.10       # a loiter item: the robot's WP_RADIUS (not read yet)
+
+
+@pytest.mark.native
+def test_faults_the_backend_cannot_do_yet_are_reported(tmp_path):
+    from hil.sim.run import run_scenario
+    from hil.native import NativeSim
+    scn = load(SCEN / "tour6_4_3.toml", ["sim.duration_s=2.0", "faults.hang_at_s=1.0", "faults.depth_fail_at_s=1.5"])
+    rep = run_scenario(scn, tmp_path)
+    missing = {m for m in ("inject_hang", "ms5837") if not hasattr(NativeSim, m)}
+    want = sorted(f for f, m in (("hang_at_s", "inject_hang"), ("depth_fail_at_s", "ms5837")) if m in missing)
+    assert rep["faults_not_applied"] == want
+    assert set(rep["faults_injected"]) == {"hang_at_s", "depth_fail_at_s"}
+    assert set(rep["backend_missing"]) >= missing
