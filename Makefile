@@ -102,6 +102,13 @@ test: setup firmware native native-asan avrsim planner
 demo: setup firmware avrsim planner
 	$(PY) -m hil.demo --out $(BUILD)/demo
 
+# one pool run: make sim [SCENARIO=hil/scenarios/tour6_4_3.toml] [BACKEND=native|avr]
+SCENARIO ?= hil/scenarios/tour6_4_3.toml
+BACKEND  ?= native
+.PHONY: sim
+sim: setup firmware native avrsim planner
+	$(VENV)/bin/sur-sim run $(SCENARIO) --backend $(BACKEND) --out $(BUILD)/sim
+
 .PHONY: bench
 bench: setup firmware native avrsim planner
 	$(PY) -m bench.run --out $(BUILD)/bench
@@ -118,4 +125,5 @@ clean:
 help:
 	@echo "make demo    plan, upload and swim the paper's pool mission in the simulator"
 	@echo "make test    every test (sets itself up on a fresh Debian 12 machine)"
+	@echo "make sim [SCENARIO=hil/scenarios/....toml] [BACKEND=native|avr]   one pool run into build/sim"
 	@echo "make setup | firmware | native | planner | bench | flash PORT=/dev/ttyACM0 | clean"
