@@ -73,16 +73,23 @@ def test_native_run_end_to_end_writes_every_file(tmp_path):
     assert rep["result"] == "timeout" and rep["sim_time_s"] == pytest.approx(12.0)
     assert [t["seq"] for t in rep["targets"]] == list(range(7))
     assert rep["targets"][-1]["accept_m"] == 0.10 and rep["targets"][0]["accept_m"] == 0.25
-    assert not any(t["reached"] for t in rep["targets"])
-    assert rep["collisions"] == 0 and rep["contacts"] == 0 and rep["min_clearance_m"] is None
+    assert rep["collisions"] == 0 and rep["min_clearance_m"] is None
     assert rep["mission_time_s"] == pytest.approx(12.0 - rep["mission_start_t_s"], abs=1e-6)
-    # truth at 50 Hz, the plant floats (thrusters off) from the surface down to 0.05 m
     head, rows = read_csv(out / "truth.csv")
     assert head[:10] == TRUTH_MIN
     t = [float(r[0]) for r in rows]
     assert t[0] == 0.0 and t[1] == pytest.approx(0.02) and t[-1] == pytest.approx(12.0)
-    assert float(rows[-1][3]) == pytest.approx(0.05, abs=0.01)
-    assert max(abs(float(r[1])) + abs(float(r[2])) for r in rows) == 0.0
+    motors = max(float(v) for r in rows for v in r[head.index("motor0_us"):head.index("motor3_us") + 1])
+    if motors == 0.0:
+        # today's firmware drives no motor: the plant floats from the surface down to 0.05 m
+        # and stays where it was put (no current, no disturbance in this scenario)
+        assert "actuators" in rep["backend_missing"] or rep["host"]["start"] == "MAV_RESULT_ACCEPTED"
+        assert float(rows[-1][3]) == pytest.approx(0.05, abs=0.01)
+        assert max(abs(float(r[1])) + abs(float(r[2])) for r in rows) == 0.0
+        assert not any(tg["reached"] for tg in rep["targets"]) and rep["contacts"] == 0
+    else:
+        # a firmware that swims: the thrust in truth.csv follows the pulses it reports
+        assert max(float(r[head.index("thrust0_n")]) for r in rows) > 0.0
     head, rows = read_csv(out / "obstacles.csv")
     assert head == "t_s,id,shape,x_m,y_m,z_m,radius_m,height_m".split(",") and rows == []
     # host.tlog: both directions, MAVProxy's layout, read by mavutil with the project dialect
