@@ -80,8 +80,8 @@ def test_native_run_end_to_end_writes_every_file(tmp_path):
     t = [float(r[0]) for r in rows]
     assert t[0] == 0.0 and t[1] == pytest.approx(0.02) and t[-1] == pytest.approx(12.0)
     motors = max(float(v) for r in rows for v in r[head.index("motor0_us"):head.index("motor3_us") + 1])
-    if motors == 0.0:
-        # today's firmware drives no motor: the plant floats from the surface down to 0.05 m
+    if motors <= 1000.0:
+        # no motor pulse above 1000 us (today's firmware): the plant floats from the surface down to 0.05 m
         # and stays where it was put (no current, no disturbance in this scenario)
         assert "actuators" in rep["backend_missing"] or rep["host"]["start"] == "MAV_RESULT_ACCEPTED"
         assert float(rows[-1][3]) == pytest.approx(0.05, abs=0.01)
