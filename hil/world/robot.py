@@ -93,7 +93,7 @@ class RobotParams:
     servo_rate_max_rps: float = 6.0
     pulse_min_us: float = 1000.0
     pulse_max_us: float = 2000.0
-    jet_reaction_torque_nm_per_n: float = 0.0  # modelled as zero (see the module docstring)
+    jet_reaction_torque_nm_per_n: float = 0.0  # impeller reaction about each jet's axis: zero
     # pool contacts (walls, floor): one-sided spring-damper on the collision sphere
     contact_stiffness_n_per_m: float = 2000.0
     contact_damping_n_per_mps: float = 300.0   # about critical for 12 kg on 2000 N/m
@@ -244,7 +244,10 @@ class RobotModel:
         """(force B, torque B about the centre) of the four units."""
         c, sn = np.cos(nozzle_rad), np.sin(nozzle_rad)
         f = thrust_n[:, None] * (c[:, None] * self.t_i + sn[:, None] * np.array([0.0, 0.0, 1.0]))
-        return f.sum(axis=0), np.cross(self.r_i, f).sum(axis=0)
+        m = np.cross(self.r_i, f).sum(axis=0)
+        if self.p.jet_reaction_torque_nm_per_n:      # about each jet's axis (zero by default)
+            m = m + self.p.jet_reaction_torque_nm_per_n * f.sum(axis=0)
+        return f.sum(axis=0), m
 
     def buoyancy_n(self, depth_m: float) -> float:
         return self.b_full * cap_fraction(depth_m + self.d_off, self.p.hull_radius_m)
