@@ -1,7 +1,14 @@
-/* ms5837_slave.c - see ms5837_slave.h. */
+/* TE MS5837-30BA I2C slave model: see ms5837_slave.h. */
 #include "ms5837_slave.h"
 
 #include <string.h>
+
+static const uint32_t conv_us[6] = {600u, 1170u, 2280u, 4540u, 9040u, 18080u};
+
+uint32_t ms5837_slave_conversion_us(uint8_t osr_index)
+{
+    return osr_index < 6u ? conv_us[osr_index] : conv_us[5];
+}
 
 void ms5837_slave_init(ms5837_slave_t *s, const uint16_t prom[8])
 {
@@ -19,66 +26,72 @@ void ms5837_slave_set_raw(ms5837_slave_t *s, uint32_t d1, uint32_t d2)
 void ms5837_slave_set_present(ms5837_slave_t *s, bool present)
 {
     s->present = present;
+    if (!present) {
+        s->addressed = false;
+        s->in_write = false;
+    }
 }
 
-/* Conversion time at most 2.2 us x OSR (datasheet); the OSR from the command's low bits. */
-static uint64_t conv_us(uint8_t cmd)
+static void prepare(ms5837_slave_t *s, uint32_t value, uint8_t len)
 {
-    uint32_t osr = 256u << ((cmd & 0x0Fu) >> 1);
-    return (uint64_t)osr * 22u / 10u;
+    s->out_len = len;
+    s->out_pos = 0;
+    for (uint8_t i = 0; i < len; i++) {
+        s->out[i] = (uint8_t)(value >> (8u * (len - 1u - i)));
+    }
 }
 
-static void settle(ms5837_slave_t *s, uint64_t now_us)
+static void finish_conversion(ms5837_slave_t *s, uint64_t now_us)
 {
-    if (s->conv && now_us >= s->busy_until_us) {
-        s->adc = s->conv == 1 ? s->d1 : s->d2;
-        s->adc_valid = true;
-        s->conv = 0;
+    if (s->conv_kind != 0u && now_us >= s->conv_done_us) {
+        s->conv_kind = 0u;
+        s->result_valid = true;
     }
 }
 
 bool ms5837_slave_start(ms5837_slave_t *s, uint8_t addr7, bool read, uint64_t now_us)
 {
-    if (!s->present || addr7 != MS5837_SLAVE_ADDR) {
+    s->addressed = false;
+    s->in_write = false;
+    if (!s->present || addr7 != MS5837_SLAVE_ADDR7 || now_us < s->busy_until_us) {
         return false;
     }
-    settle(s, now_us);
+    s->addressed = true;
+    s->in_write = !read;
     if (read) {
-        s->i_out = 0;
-        s->n_out = 0;
-        if (s->cmd == 0x00u) { /* ADC read */
-            uint32_t v = (s->adc_valid && !s->conv) ? s->adc : 0u;
-            s->adc_valid = false; /* a second read gives 0 */
-            s->out[0] = (uint8_t)(v >> 16);
-            s->out[1] = (uint8_t)(v >> 8);
-            s->out[2] = (uint8_t)v;
-            s->n_out = 3;
-        } else if (s->cmd >= 0xA0u && s->cmd <= 0xAEu && !(s->cmd & 1u)) {
-            uint16_t w = s->prom[(s->cmd - 0xA0u) >> 1];
-            s->out[0] = (uint8_t)(w >> 8);
-            s->out[1] = (uint8_t)w;
-            s->n_out = 2;
-        }
+        s->out_pos = 0; /* a read transfer returns what the last command prepared */
     }
     return true;
 }
 
-bool ms5837_slave_write(ms5837_slave_t *s, uint8_t b, uint64_t now_us)
+bool ms5837_slave_write(ms5837_slave_t *s, uint8_t cmd, uint64_t now_us)
 {
-    if (!s->present) {
+    if (!s->present || !s->addressed || !s->in_write) {
         return false;
     }
-    settle(s, now_us);
-    s->cmd = b;
-    if (b == 0x1Eu) { /* reset */
-        s->conv = 0;
-        s->adc_valid = false;
-        s->busy_until_us = now_us + 2800u;
-    } else if ((b >= 0x40u && b <= 0x4Au) || (b >= 0x50u && b <= 0x5Au)) {
-        if (!(b & 1u)) {
-            s->conv = (b < 0x50u) ? 1 : 2;
-            s->adc_valid = false;
-            s->busy_until_us = now_us + conv_us(b);
+    s->in_write = false; /* one command byte per transfer; further bytes are ignored */
+    finish_conversion(s, now_us);
+    if (cmd == 0x1Eu) {
+        s->busy_until_us = now_us + MS5837_RESET_US;
+        s->conv_kind = 0u;
+        s->result_valid = false;
+        s->out_len = 0u;
+    } else if (cmd >= 0xA0u && cmd <= 0xAEu && (cmd & 1u) == 0u) {
+        prepare(s, s->prom[(cmd - 0xA0u) >> 1], 2u);
+    } else if ((cmd >= 0x40u && cmd <= 0x4Au && (cmd & 1u) == 0u) ||
+               (cmd >= 0x50u && cmd <= 0x5Au && (cmd & 1u) == 0u)) {
+        uint8_t osr = (uint8_t)((cmd & 0x0Fu) >> 1);
+        s->conv_kind = cmd < 0x50u ? 1u : 2u;
+        s->conv_value = cmd < 0x50u ? s->d1 : s->d2;
+        s->conv_done_us = now_us + conv_us[osr];
+        s->result_valid = false;
+        s->out_len = 0u;
+    } else if (cmd == 0x00u) {
+        if (s->result_valid) {
+            prepare(s, s->conv_value, 3u);
+            s->result_valid = false; /* a second read gives 0 */
+        } else {
+            prepare(s, 0u, 3u);      /* not converted yet (or no conversion): 0 */
         }
     }
     return true;
@@ -87,10 +100,18 @@ bool ms5837_slave_write(ms5837_slave_t *s, uint8_t b, uint64_t now_us)
 uint8_t ms5837_slave_read(ms5837_slave_t *s, uint64_t now_us)
 {
     (void)now_us;
-    return s->i_out < s->n_out ? s->out[s->i_out++] : 0xFFu;
+    if (!s->present || !s->addressed || s->in_write || s->out_pos >= s->out_len) {
+        return 0u;
+    }
+    uint8_t b = s->out[s->out_pos++];
+    if (s->out_pos >= s->out_len) {
+        s->out_len = 0u; /* read once */
+    }
+    return b;
 }
 
 void ms5837_slave_stop(ms5837_slave_t *s)
 {
-    (void)s;
+    s->addressed = false;
+    s->in_write = false;
 }
