@@ -375,14 +375,32 @@ class AvrSim:
         if data:
             self._lib.avrs_write_ram(self._core(), addr, data, len(data))
 
-    def inject_hang(self, function: str = "app_poll") -> None:
+    def inject_hang(self, function: str = "app_poll", until_reset: bool = True) -> None:
         """Harness: the next call of function never returns (its first instruction becomes
-        `rjmp .-2`, an endless loop with interrupts as they were): a hung main loop."""
+        `rjmp .-2`, an endless loop with interrupts as they were): a hung main loop. With
+        until_reset the patch is undone by the next reset (a transient fault the watchdog
+        ends); without, it stays (a bug: the firmware hangs again after each reset)."""
         sym = self.symbol(function)
         if sym.space != "flash":
             raise AvrError(f"{function} is not code ({sym.space})")
-        if self._lib.avrs_write_flash(self._core(), sym.address, b"\xff\xcf", 2) < 0:
+        if until_reset:
+            rc = self._lib.avrs_patch_until_reset(self._core(), sym.address, b"\xff\xcf")
+        else:
+            rc = self._lib.avrs_write_flash(self._core(), sym.address, b"\xff\xcf", 2)
+        if rc < 0:
             raise AvrError(f"cannot patch {function} at 0x{sym.address:x}")
+
+    def actuators(self) -> tuple[list[float], list[float]]:
+        """The widths of the last complete pulse on each actuator pin (PA0..PA7), us, from
+        the pin's edges in simulated cycles (servo 0..3, motor 0..3; 0.0: none for 40 ms)."""
+        buf = self._ffi.new("double[8]")
+        self._lib.avrs_pwm(self._core(), buf, 8)
+        v = [float(x) for x in buf]
+        return v[:4], v[4:]
+
+    def ms5837(self, d1: int, d2: int, present: bool = True) -> None:
+        """The raw D1, D2 the MS5837 on the TWI bus gives next, and whether it answers."""
+        self._lib.avrs_ms5837(self._core(), int(d1) & 0xFFFFFF, int(d2) & 0xFFFFFF, 1 if present else 0)
 
     def bootloader_clears_mcusr(self, on: bool = True) -> None:
         """Harness: from the next reset on, MCUSR reads 0 when the application starts, as

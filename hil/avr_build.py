@@ -17,7 +17,7 @@ HIL_DIR = Path(__file__).resolve().parent
 REPO_ROOT = HIL_DIR.parent
 BUILD_DIR = REPO_ROOT / "build" / "avrsim"
 MODULE_NAME = "_sur_avrsim"
-SOURCES = (HIL_DIR / "avr_shim.c", HIL_DIR / "avr_shim.h")
+SOURCES = [HIL_DIR / "avr_shim.c", HIL_DIR / "avr_shim.h", HIL_DIR / "parts" / "ms5837_slave.c", HIL_DIR / "parts" / "ms5837_slave.h", Path(__file__)]
 
 
 class BuildError(RuntimeError):
@@ -38,7 +38,7 @@ def _ffibuilder():
     ffi.set_source(
         MODULE_NAME,
         '#include "avr_shim.h"',
-        sources=[str(HIL_DIR / "avr_shim.c")],
+        sources=[str(HIL_DIR / "avr_shim.c"), str(HIL_DIR / "parts" / "ms5837_slave.c")],
         include_dirs=[str(HIL_DIR)],
         libraries=["simavr", "elf", "pthread"],
         extra_compile_args=["-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror",

@@ -37,6 +37,10 @@
 #include <simavr/sim_cycle_timers.h>
 #include <simavr/avr_uart.h>
 #include <simavr/avr_eeprom.h>
+#include <simavr/avr_ioport.h>
+#include <simavr/avr_twi.h>
+
+#include "parts/ms5837_slave.h"
 
 DEFINE_FIFO(uint16_t, uart_fifo);
 
@@ -149,6 +153,19 @@ struct avrs {
     uint32_t resets;
     int bootloader_clears_mcusr;
     int mcusr_clear_pending;
+
+    /* Actuator pulses on port A (PA0..PA7): rising-edge cycle and last complete width. */
+    uint64_t pwm_rise[AVRS_PWM_PINS];
+    uint64_t pwm_fall[AVRS_PWM_PINS];
+    uint32_t pwm_width[AVRS_PWM_PINS];
+    avr_irq_t *pwm_irq[AVRS_PWM_PINS];
+    /* The MS5837 on the TWI bus. */
+    ms5837_slave_t baro;
+    avr_irq_t *twi_irq;          /* two IRQs: [0] from the AVR's output, [1] into its input */
+    /* A hang patch, undone at the next reset. */
+    uint32_t patch_addr;
+    uint8_t patch_orig[2];
+    int patch_active;
 
     double pace, anchor_wall;
     uint64_t anchor_cycle;
@@ -325,6 +342,11 @@ static void reset_hook(avr_t *avr)
         s->orig_reset(avr);
     s->resets++;
     s->mcusr_clear_pending = s->bootloader_clears_mcusr; /* simavr sets WDRF after this hook */
+    if (s->patch_active) { /* a transient hang: the watchdog reset ends it */
+        memcpy(avr->flash + s->patch_addr, s->patch_orig, 2);
+        s->patch_active = 0;
+    }
+    memset(s->pwm_rise, 0, sizeof s->pwm_rise);
     arm_timers(s);
 }
 
@@ -374,6 +396,121 @@ static int check_elf(const char *path, char *err, int errlen)
                  machine, EM_AVR_MACHINE);
         return -1;
     }
+    return 0;
+}
+
+static void on_pwm_pin(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    struct avrs *s = param;
+    (void)irq;
+    int i = -1;
+    for (int k = 0; k < AVRS_PWM_PINS; k++) {
+        if (irq == s->pwm_irq[k]) {
+            i = k;
+        }
+    }
+    if (i < 0)
+        return;
+    uint64_t now = s->avr->cycle;
+    if (value & 1u) {
+        s->pwm_rise[i] = now;
+    } else if (s->pwm_rise[i]) {
+        s->pwm_width[i] = (uint32_t)(now - s->pwm_rise[i]);
+        s->pwm_fall[i] = now;
+        s->pwm_rise[i] = 0;
+    }
+}
+
+/* The MS5837 slave on the AVR's TWI (simavr's examples/parts/i2c_eeprom.c pattern). */
+static void on_twi(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    struct avrs *s = param;
+    (void)irq;
+    avr_twi_msg_irq_t v;
+    v.u.v = value;
+    uint64_t now_us = s->avr->cycle * 1000000ull / s->avr->frequency;
+    uint8_t addr8 = v.u.twi.addr;
+    if (v.u.twi.msg & TWI_COND_STOP)
+        ms5837_slave_stop(&s->baro);
+    if (v.u.twi.msg & TWI_COND_START) {
+        if (ms5837_slave_start(&s->baro, addr8 >> 1, addr8 & 1u, now_us))
+            avr_raise_irq(s->twi_irq + 1, avr_twi_irq_msg(TWI_COND_ACK, addr8, 1));
+    }
+    if (v.u.twi.msg & TWI_COND_WRITE) {
+        if (ms5837_slave_write(&s->baro, v.u.twi.data, now_us))
+            avr_raise_irq(s->twi_irq + 1, avr_twi_irq_msg(TWI_COND_ACK, addr8, 1));
+    }
+    if (v.u.twi.msg & TWI_COND_READ) {
+        avr_raise_irq(s->twi_irq + 1, avr_twi_irq_msg(TWI_COND_READ, addr8, ms5837_slave_read(&s->baro, now_us)));
+    }
+}
+
+static void attach_parts(struct avrs *s)
+{
+    avr_t *avr = s->avr;
+    for (int k = 0; k < AVRS_PWM_PINS; k++) {
+        s->pwm_irq[k] = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('A'), k);
+        if (s->pwm_irq[k])
+            avr_irq_register_notify(s->pwm_irq[k], on_pwm_pin, s);
+    }
+    /* The datasheet's calibration words with a valid CRC-4 in word 0 (version 0x0C). */
+    uint16_t prom[8] = {0x0C << 5, 34982, 36352, 20328, 22354, 26646, 26146, 0};
+    {
+        uint16_t n[8];
+        memcpy(n, prom, sizeof n);
+        n[0] &= 0x0FFF;
+        n[7] = 0;
+        uint16_t rem = 0;
+        for (int cnt = 0; cnt < 16; cnt++) {
+            rem ^= (cnt & 1) ? (uint16_t)(n[cnt >> 1] & 0x00FF) : (uint16_t)(n[cnt >> 1] >> 8);
+            for (int b = 8; b > 0; b--)
+                rem = (rem & 0x8000) ? (uint16_t)((rem << 1) ^ 0x3000) : (uint16_t)(rem << 1);
+        }
+        prom[0] = (uint16_t)(prom[0] | (((rem >> 12) & 0xF) << 12));
+    }
+    ms5837_slave_init(&s->baro, prom);
+    ms5837_slave_set_raw(&s->baro, 4958179u, 6815414u); /* the datasheet's example reading */
+    static const char *names[2] = {"twi.ms5837.out", "twi.ms5837.in"};
+    s->twi_irq = avr_alloc_irq(&avr->irq_pool, 0, 2, names);
+    avr_irq_register_notify(s->twi_irq + 0, on_twi, s);
+    avr_connect_irq(s->twi_irq + 1, avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT));
+    avr_connect_irq(avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT), s->twi_irq + 0);
+}
+
+int avrs_pwm(avrs_t *s, double *out_us, int n)
+{
+    ext_begin(s);
+    uint64_t now = s->avr->cycle;
+    double per_us = (double)s->avr->frequency / 1e6;
+    for (int k = 0; k < n && k < AVRS_PWM_PINS; k++) {
+        /* A channel that has had no complete pulse for 2 periods (40 ms) gives none. */
+        int fresh = s->pwm_fall[k] && now - s->pwm_fall[k] < (uint64_t)(0.040 * s->avr->frequency);
+        out_us[k] = fresh ? s->pwm_width[k] / per_us : 0.0;
+    }
+    ext_end(s);
+    return n < AVRS_PWM_PINS ? n : AVRS_PWM_PINS;
+}
+
+void avrs_ms5837(avrs_t *s, uint32_t d1, uint32_t d2, int present)
+{
+    ext_begin(s);
+    ms5837_slave_set_raw(&s->baro, d1, d2);
+    ms5837_slave_set_present(&s->baro, present != 0);
+    ext_end(s);
+}
+
+int avrs_patch_until_reset(avrs_t *s, uint32_t addr, const uint8_t *buf)
+{
+    if ((uint64_t)addr + 2 > (uint64_t)s->avr->flashend + 1)
+        return -1;
+    ext_begin(s);
+    if (!s->patch_active) {
+        memcpy(s->patch_orig, s->avr->flash + addr, 2);
+        s->patch_addr = addr;
+        s->patch_active = 1;
+    }
+    memcpy(s->avr->flash + addr, buf, 2);
+    ext_end(s);
     return 0;
 }
 
@@ -460,6 +597,7 @@ avrs_t *avrs_new(const char *elf_path, const char *mmcu_default, uint32_t freq_d
         avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ(p->name), UART_IRQ_OUT_XON),
                                 on_uart_xon, u);
     }
+    attach_parts(s);
     arm_timers(s);
     return s;
 }

@@ -93,6 +93,19 @@ int avrs_ramend(avrs_t *s);
  * stack region before boot. Not a register write: no I/O callbacks fire. */
 int avrs_write_ram(avrs_t *s, uint32_t addr, const uint8_t *buf, int n);
 /* 1 if the image had a simavr .mmcu section (MCU name and clock). */
+/* The actuator pulses on port A, PA0..PA7 (servo 0..3, motor 0..3): the width of each pin's
+ * last complete pulse, us; 0 when it had none in the last 40 ms. Returns how many. */
+#define AVRS_PWM_PINS 8
+int avrs_pwm(avrs_t *s, double *out_us, int n);
+
+/* The MS5837 on the TWI bus (hil/parts/ms5837_slave.c): raw D1, D2 of its next conversions
+ * and whether it answers at all. */
+void avrs_ms5837(avrs_t *s, uint32_t d1, uint32_t d2, int present);
+
+/* Harness: writes 2 bytes of program memory at addr until the next reset, which restores
+ * them (a transient hang that the watchdog ends). */
+int avrs_patch_until_reset(avrs_t *s, uint32_t addr, const uint8_t *buf);
+
 /* Harness: on every reset, MCUSR reads 0 when the application starts, as after the Mega's
  * bootloader (which reads and clears it). */
 void avrs_set_bootloader_clears_mcusr(avrs_t *s, int on);

@@ -223,6 +223,24 @@ class NativeSim:
                 self._lines[self._uart(i)] = UartLine(float(baud), self.uart_baud(i), seed=seed)
                 self._lib.native_wire_baud(i, int(round(baud)))
 
+    def actuators(self) -> tuple[list[float], list[float]]:
+        """The pulse widths the firmware drives now, us (servo 0..3, motor 0..3; 0.0: none)."""
+        buf = self._ffi.new("uint16_t[8]")
+        with self._lock:
+            self._lib.native_pwm(buf)
+        v = [float(x) for x in buf]
+        return v[:4], v[4:]
+
+    def ms5837(self, d1: int, d2: int, present: bool = True) -> None:
+        """The raw D1, D2 the MS5837's next conversions give, and whether it answers."""
+        with self._lock:
+            self._lib.native_ms5837(int(d1) & 0xFFFFFF, int(d2) & 0xFFFFFF, 1 if present else 0)
+
+    def inject_hang(self) -> None:
+        """The main loop stops; the port's watchdog model resets 128 ms after its last pass."""
+        with self._lock:
+            self._lib.native_hang()
+
     def set_millis(self, ms: int) -> None:
         """Harness: the firmware's hal_millis() reads ms now (to test the 2^32 ms wrap)."""
         with self._lock:

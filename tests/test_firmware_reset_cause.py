@@ -51,7 +51,7 @@ def test_a_hung_loop_is_reset_by_the_watchdog_within_250_ms(avr_robot, function,
     gcs = SimGcs(robot)
     robot.bootloader_clears_mcusr(bootloader)
     gcs.run(1.1)
-    robot.inject_hang(function)
+    robot.inject_hang(function, until_reset=False)
     n = robot.resets
     elapsed = robot.run_until(lambda: robot.resets > n, timeout_s=1.0)
     assert robot.resets == n + 1

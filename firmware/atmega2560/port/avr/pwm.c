@@ -2,9 +2,8 @@
  * pwm.c - AVR port: the eight actuator pulses (hal.h), made one after the other by Timer1's
  * compare-B interrupt within each 20 ms period of Timer1 (main.c: fast PWM, mode 14, TOP =
  * ICR1 = 39999 at clk/8, 0.5 us a count; its overflow is the 50 Hz tick), as Arduino's
- * Servo library sequences its pulses: at the period's start the first pin goes high and
- * OCR1B is set to its end; each compare-B match ends the pulse in progress, starts the next
- * and moves OCR1B on. Pins: port A, Mega header pins 22..29 (no alternate functions):
+ * Servo library sequences its pulses: 50 us into the period the first pin goes high, and
+ * each compare-B match ends the pulse in progress, starts the next and moves OCR1B on. Pins: port A, Mega header pins 22..29 (no alternate functions):
  *
  *   servo 0..3: PA0..PA3 (pins 22..25)     motor 0..3: PA4..PA7 (pins 26..29)
  *
@@ -28,8 +27,12 @@
 
 static volatile uint16_t next_counts[HAL_PWM_COUNT]; /* set by hal_pwm_write; 0: no pulse */
 static uint16_t cur[HAL_PWM_COUNT];                  /* the widths of this period */
-static uint8_t slot;                                 /* channel whose pulse is in progress */
-static uint16_t at;                                  /* Timer1 count where it ends */
+static uint8_t pend;   /* what PORTA becomes at the next compare: one channel's bit, or 0 */
+static uint16_t pend_w; /* that channel's width */
+static uint8_t idx;    /* the next channel to consider */
+static uint16_t at;    /* Timer1 count of the next compare */
+
+#define START_COUNTS 100u /* the first edge 50 us into the period, also by compare B */
 
 static uint16_t counts(uint16_t us)
 {
@@ -54,20 +57,19 @@ void hal_pwm_write(const uint16_t pulse_us[HAL_PWM_COUNT])
     }
 }
 
-/* From slot s on: the first channel with a pulse starts now and OCR1B gets its end; none
- * left: OCR1B beyond TOP, no more matches this period. */
-static void start_from(uint8_t s)
+/* The channel after the one pending: its bit (0 when none is left) and width. */
+static void plan(void)
 {
-    while (s < HAL_PWM_COUNT && cur[s] == 0) {
-        s++;
+    while (idx < HAL_PWM_COUNT && cur[idx] == 0) {
+        idx++;
     }
-    slot = s;
-    if (s < HAL_PWM_COUNT) {
-        PWM_PORT |= (uint8_t)(1u << s);
-        at = (uint16_t)(at + cur[s]);
-        OCR1B = at;
+    if (idx < HAL_PWM_COUNT) {
+        pend = (uint8_t)(1u << idx);
+        pend_w = cur[idx];
+        idx++;
     } else {
-        OCR1B = 0xFFFFu;
+        pend = 0;
+        pend_w = 0;
     }
 }
 
@@ -76,23 +78,31 @@ void port_pwm_period(void)
     for (uint8_t i = 0; i < HAL_PWM_COUNT; i++) {
         cur[i] = next_counts[i];
     }
-    at = 0;
-    start_from(0);
+    idx = 0;
+    plan();
+    at = START_COUNTS;
+    OCR1B = pend ? at : 0xFFFFu;
 }
 
+/* Every edge is this write, at the same point of the same interrupt: one pin's fall and the
+ * next one's rise together, so each pulse is exactly its compare interval. */
 ISR(TIMER1_COMPB_vect)
 {
-    if (slot < HAL_PWM_COUNT) {
-        PWM_PORT &= (uint8_t)~(1u << slot);
-        start_from((uint8_t)(slot + 1u));
+    PWM_PORT = pend;
+    if (pend == 0) {
+        OCR1B = 0xFFFFu; /* the sequence is over until the next period */
+        return;
     }
+    at = (uint16_t)(at + pend_w);
+    plan();
+    OCR1B = at;
 }
 
 void port_pwm_init(void)
 {
     PWM_PORT = 0;
     PWM_DDR = 0xFFu;
-    slot = HAL_PWM_COUNT;
+    pend = 0;
     OCR1B = 0xFFFFu;
     TIMSK1 |= _BV(OCIE1B);
 }

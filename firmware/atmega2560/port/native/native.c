@@ -57,6 +57,11 @@ static struct {
     uint64_t due_ns; /* 0: none in flight */
 } twi;
 static uint32_t millis_offset; /* harness: where hal_millis starts after a boot */
+/* The watchdog as the AVR port arms it (64 ms, interrupt-and-reset: a hang resets after two
+ * time-outs): the loop feeds it on every pass; a hung loop (native_hang) does not. */
+#define WDT_RESET_NS 128000000ull
+static int hung;
+static uint64_t wdt_fed_ns;
 static int32_t ee_cut_after = -1; /* harness: power fails as this many more bytes complete */
 static int ee_cut_mode;
 
@@ -105,6 +110,8 @@ static void boot(uint8_t cause, int wires)
 {
     hw_clear(wires);
     millis_offset = 0;
+    hung = 0;
+    wdt_fed_ns = now_ns;
     boot_ns = now_ns;
     tick_due_ns = now_ns + TICK_NS;
     reset_cause = cause;
@@ -395,10 +402,20 @@ void native_run_us(uint32_t us)
         }
         if (tick_due_ns <= now_ns) {
             tick_due_ns += TICK_NS;
-            app_tick(&app);
+            if (!hung) {
+                app_tick(&app);
+            }
             wake = 1;
         }
+        if (hung) {
+            if (now_ns - wdt_fed_ns >= WDT_RESET_NS) {
+                resets++;
+                native_reset(8u);
+            }
+            continue;
+        }
         if (wake) {
+            wdt_fed_ns = now_ns;
             app_poll(&app);
         }
         if (reset_requested && fifo_used(&uarts[HAL_UART_HOST].tx) == 0) {
@@ -467,6 +484,11 @@ uint16_t native_eeprom_pending(void)
 uint16_t native_rx_lost(uint8_t uart)
 {
     return hal_uart_rx_lost(uart);
+}
+
+void native_hang(void)
+{
+    hung = 1;
 }
 
 void native_pwm(uint16_t out[8])

@@ -50,6 +50,10 @@ uint16_t native_eeprom_pending(void);
 /* RX bytes lost on uart (ring full) since boot. */
 uint16_t native_rx_lost(uint8_t uart);
 
+/* Harness: the main loop hangs (the core is not called any more); the watchdog model resets
+ * the firmware 128 ms after its last pass, with reset cause 8. */
+void native_hang(void);
+
 /* The actuator pulses the firmware sets (servo 0..3, motor 0..3), us; 0: no pulse. */
 void native_pwm(uint16_t out[8]);
 
