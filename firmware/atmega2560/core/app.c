@@ -371,8 +371,9 @@ void app_poll(app_t *a)
             a->obstacles++;
         }
     }
-    sense_poll(&a->ctl.sense, hal_millis(), params_get(&a->params, PARAM_IMU_AUTOCFG) >= 0.5f);
-    mission_poll(&a->mission, &a->host, hal_millis());
+    uint32_t now = hal_millis();
+    sense_poll(&a->ctl.sense, now, params_get(&a->params, PARAM_IMU_AUTOCFG) >= 0.5f);
+    mission_poll(&a->mission, &a->host, now);
     if (a->mission.committed) { /* a new mission: the old one's progress means nothing */
         a->mission.committed = false;
         if (a->ctl.mode == SUR_MODE_MISSION || a->ctl.mode == SUR_MODE_HOLD || a->ctl.mode == SUR_MODE_DONE) {
@@ -386,6 +387,12 @@ void app_poll(app_t *a)
     if (a->reset_pending && hal_eeprom_pending() == 0) {
         hal_request_reset();
     }
+}
+
+bool app_busy(const app_t *a)
+{
+    return mission_busy(&a->mission) || a->params.dirty || a->params.w_state != 0 || a->param_stream < PARAM_COUNT
+        || a->reset_pending || a->ctl.sense.baro.in_flight || a->ctl.sense.cfg_step != 0 || hal_eeprom_pending() != 0;
 }
 
 static void send_reached(app_t *a, uint16_t seq)

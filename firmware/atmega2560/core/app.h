@@ -46,4 +46,9 @@ void app_init(app_t *a);
 void app_poll(app_t *a);
 void app_tick(app_t *a);
 
+/* True when app_poll has work even without new input (a transfer or an EEPROM write in
+ * progress, a parameter list being streamed, a sensor transaction): the port then polls
+ * on every wake instead of only for host bytes and ticks. */
+bool app_busy(const app_t *a);
+
 #endif /* SUR_APP_H */

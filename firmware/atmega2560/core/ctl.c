@@ -28,7 +28,11 @@ void ctl_configure(ctl_t *c, const params_t *p)
     c->nav_cfg = (nav_cfg_t){.m_eff_kg = par(p, PARAM_NAV_M_EFF), .k_lin = par(p, PARAM_NAV_K_LIN),
                              .k_quad = par(p, PARAM_NAV_K_QUAD), .yaw0_w_rad = par(p, PARAM_NAV_YAW0),
                              .depth_ofs_m = par(p, PARAM_DEPTH_OFS), .dr_err = par(p, PARAM_NAV_DR_ERR),
-                             .dr_err0 = par(p, PARAM_NAV_DR_ERR0), .z_sigma_m = 0.005f};
+                             .dr_err0 = par(p, PARAM_NAV_DR_ERR0), .z_sigma_m = 0.005f,
+                             .tau_thrust_s = par(p, PARAM_NAV_TAU_T)};
+    const float dt = 1.0f / (float)CTL_TICK_HZ;
+    c->nav_cfg.inv_m_eff = 1.0f / c->nav_cfg.m_eff_kg;
+    c->nav_cfg.lag_gain = c->nav_cfg.tau_thrust_s > 0.0f ? dt / (c->nav_cfg.tau_thrust_s + dt) : 1.0f;
 }
 
 void ctl_init(ctl_t *c, const params_t *p, uint32_t now_ms)
@@ -128,7 +132,8 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
         if (guide_update(&c->guide, &(guide_cfg_t){.cruise_mps = par(p, PARAM_CRUISE_SPD),
                                                    .slow_r_m = par(p, PARAM_GUIDE_SLOW_R),
                                                    .v_min_mps = par(p, PARAM_GUIDE_V_MIN),
-                                                   .rot_rate_rps = par(p, PARAM_GUIDE_ROT)},
+                                                   .rot_rate_rps = par(p, PARAM_GUIDE_ROT),
+                                                   .turn_err_rad = par(p, PARAM_GUIDE_TURN)},
                          c->nav.x, c->nav.y, c->nav.z, c->nav.yaw, dt_s, &finished)) {
             c->reached_seq = c->seq;
             ev |= CTL_EV_REACHED;
@@ -145,7 +150,7 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
     }
     if (c->mode == SUR_MODE_MISSION || c->mode == SUR_MODE_HOLD) {
         float w[MIX_AXES];
-        w[0] = nav_drag_n(&c->nav_cfg, surge_sp) + c->nav_cfg.m_eff_kg * (surge_sp - c->nav.u) / CTL_SPEED_TAU_S;
+        w[0] = nav_drag_n(&c->nav_cfg, surge_sp) + c->nav_cfg.m_eff_kg * (surge_sp - c->nav.u) * (1.0f / CTL_SPEED_TAU_S);
         w[1] = 0.0f;
         w[2] = pid_update(&c->depth, depth_sp, c->nav.z, dt_s, sat_of(&c->mix, 2)) + par(p, PARAM_BUOY_FF);
         w[3] = pid_update(&c->roll, 0.0f, c->nav.roll, dt_s, sat_of(&c->mix, 3));
@@ -158,7 +163,7 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
         mix_neutral(&c->mix, c->pulse_us);
     }
     hal_pwm_write(c->pulse_us);
-    nav_propagate(&c->nav, &c->nav_cfg, c->mix.achieved[0], c->mix.achieved[1], dt_s);
+    nav_propagate(&c->nav, &c->nav_cfg, c->mix.unit_ft, c->mix.unit_fz, (const float(*)[8])c->mix.b, dt_s);
     c->last_tick_ms = now_ms;
     return ev;
 }

@@ -25,6 +25,7 @@
 #include "sense.h"
 
 #define CTL_SPEED_TAU_S 1.0f
+#define CTL_TICK_HZ 50u /* the step's rate (APP_TICK_HZ) */
 
 enum { CTL_EV_NONE = 0, CTL_EV_REACHED = 1, CTL_EV_DONE = 2, CTL_EV_FAULT_IMU = 4, CTL_EV_FAULT_DEPTH = 8 };
 

@@ -8,4 +8,28 @@
 #define F_NAN __builtin_nanf("")
 #define f_abs(x) __builtin_fabsf(x)
 
+/* atan2(y, x) to within 0.0038 rad (0.22 degrees; a servo's 1 us is 0.18 degrees), in about
+ * a fifth of avr-libc's atan2f: atan(z) ~ z (pi/4 + 0.273 (1 - |z|)) on |z| <= 1, the rest by
+ * symmetry. 0 for (0, 0). */
+static inline float f_atan2(float y, float x)
+{
+    const float pi_4 = 0.78539816f, pi_2 = 1.57079633f, pi = 3.14159265f;
+    float ax = f_abs(x), ay = f_abs(y);
+    if (ax == 0.0f && ay == 0.0f) {
+        return 0.0f;
+    }
+    float a;
+    if (ay <= ax) {
+        float z = ay / ax;
+        a = z * (pi_4 + 0.273f * (1.0f - z));
+    } else {
+        float z = ax / ay;
+        a = pi_2 - z * (pi_4 + 0.273f * (1.0f - z));
+    }
+    if (x < 0.0f) {
+        a = pi - a;
+    }
+    return y < 0.0f ? -a : a;
+}
+
 #endif

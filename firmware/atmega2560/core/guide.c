@@ -40,7 +40,7 @@ bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, f
             return true;
         }
         if (dh > LOS_MIN_M) {
-            g->yaw_sp = atan2f(dy, dx);
+            g->yaw_sp = f_atan2(dy, dx);
         }
         float err = pid_wrap_pi(g->yaw_sp - yaw);
         float v = c->cruise_mps;
@@ -50,8 +50,11 @@ bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, f
                 v = c->v_min_mps;
             }
         }
-        float k = cosf(err);
-        g->surge_sp = k > 0.0f ? v * k : 0.0f;
+        /* Turn first, then swim: full speed within GUIDE_TURN_ERR, none beyond twice it.
+         * A turn at speed carries the robot sideways, which dead reckoning cannot see. */
+        float ae = f_abs(err);
+        float k = ae <= c->turn_err_rad ? 1.0f : (ae >= 2.0f * c->turn_err_rad ? 0.0f : 2.0f - ae / c->turn_err_rad);
+        g->surge_sp = v * k;
         g->yaw_rate_ff = 0.0f;
         return false;
     }

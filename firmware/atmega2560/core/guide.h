@@ -8,8 +8,9 @@
  * point, then turn in place that many times, clockwise seen from above, at GUIDE_ROT_RATE).
  * Reached: the 3D distance from the estimate to the item within the acceptance radius.
  * Line of sight: heading atan2(dy, dx); surge speed CRUISE_SPD, slowed within GUIDE_SLOW_R of
- * the point (v = CRUISE_SPD * d / GUIDE_SLOW_R, at least GUIDE_V_MIN) and by cos of the
- * heading error (0 beyond 90 degrees: the robot turns first). Depth: the item's z.
+ * the point (v = CRUISE_SPD * d / GUIDE_SLOW_R, at least GUIDE_V_MIN), full while the
+ * heading error is within GUIDE_TURN_ERR and falling to 0 at twice it (the robot turns
+ * first, then swims). Depth: the item's z.
  */
 #ifndef SUR_GUIDE_H
 #define SUR_GUIDE_H
@@ -32,7 +33,7 @@ typedef struct {
 } guide_item_t;
 
 typedef struct {
-    float cruise_mps, slow_r_m, v_min_mps, rot_rate_rps;
+    float cruise_mps, slow_r_m, v_min_mps, rot_rate_rps, turn_err_rad;
 } guide_cfg_t;
 
 typedef struct {

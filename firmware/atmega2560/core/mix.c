@@ -8,7 +8,8 @@
 
 #define PI_F 3.14159265358979f
 #define DEG(d) ((float)(d) * (PI_F / 180.0f))
-#define T_EPS_N 0.01f /* below this a unit is off and its servo stays */
+#define T_EPS_N 0.01f
+#define INV_PI_F 0.318309886f /* below this a unit is off and its servo stays */
 
 /* The geometry of SUR IV (DESIGN.md): front-right, rear-right, rear-left, front-left. */
 static const SUR_FLASH mix_unit_t frame[MIX_UNITS] = {
@@ -94,14 +95,35 @@ int mix_init(mix_t *x, float t_max_n)
             }
         }
     }
-    /* M = B^T (B B^T)^-1 */
+    /* M = B^T (B B^T)^-1, kept only as its non-zero entries */
+    float m[2u * MIX_UNITS][MIX_AXES];
     for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
         for (uint8_t c = 0; c < MIX_AXES; c++) {
             float acc = 0.0f;
             for (uint8_t k = 0; k < MIX_AXES; k++) {
                 acc += b[k][j] * a[k][MIX_AXES + c];
             }
-            x->m[j][c] = acc;
+            m[j][c] = acc;
+        }
+    }
+    /* The non-zero entries: what the symmetry makes 0 comes out below 1e-6 of the largest. */
+    float big = 0.0f;
+    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
+        for (uint8_t c = 0; c < MIX_AXES; c++) {
+            if (f_abs(m[j][c]) > big) {
+                big = f_abs(m[j][c]);
+            }
+        }
+    }
+    x->nz_count = 0;
+    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
+        for (uint8_t c = 0; c < MIX_AXES; c++) {
+            if (f_abs(m[j][c]) > 1e-6f * big) {
+                x->nz_val[x->nz_count] = m[j][c];
+                x->nz_row[x->nz_count] = j;
+                x->nz_col[x->nz_count] = c;
+                x->nz_count++;
+            }
         }
     }
     return 0;
@@ -124,18 +146,25 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
     for (uint8_t k = 0; k < MIX_AXES; k++) {
         w[k] = f_isfinite(wrench[k]) ? wrench[k] : 0.0f;
     }
-    float u[2u * MIX_UNITS];
-    bool clipped = false;
-    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
-        float acc = 0.0f;
-        for (uint8_t k = 0; k < MIX_AXES; k++) {
-            acc += x->m[j][k] * w[k];
+    float u[2u * MIX_UNITS] = {0};
+    uint8_t used = 0; /* bit k: wrench part k is not 0 */
+    for (uint8_t k = 0; k < MIX_AXES; k++) {
+        if (w[k] != 0.0f) {
+            used |= (uint8_t)(1u << k);
         }
-        if ((j & 1u) && acc < 0.0f) {
-            acc = 0.0f; /* the nozzles push down only */
+    }
+    for (uint8_t e = 0; e < x->nz_count; e++) {
+        uint8_t k = x->nz_col[e];
+        if (used & (1u << k)) {
+            u[x->nz_row[e]] += x->nz_val[e] * w[k];
+        }
+    }
+    bool clipped = false;
+    for (uint8_t j = 1; j < 2u * MIX_UNITS; j += 2u) {
+        if (u[j] < 0.0f) {
+            u[j] = 0.0f; /* the nozzles push down only */
             clipped = true;
         }
-        u[j] = acc;
     }
     float worst = 0.0f;
     float t2[MIX_UNITS];
@@ -147,6 +176,7 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
     }
     float scale = 1.0f;
     float tmax2 = x->t_max_n * x->t_max_n;
+    float inv_tmax = x->t_max_n > 0.0f ? 1.0f / x->t_max_n : 0.0f;
     if (worst > tmax2) {
         scale = x->t_max_n / sqrtf(worst);
     }
@@ -159,23 +189,17 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
             x->sat_neg |= (uint8_t)(1u << k);
         }
     }
-    for (uint8_t k = 0; k < MIX_AXES; k++) {
-        x->achieved[k] = 0.0f;
-    }
     for (uint8_t i = 0; i < MIX_UNITS; i++) {
         float ft = u[2u * i] * scale, fz = u[2u * i + 1u] * scale;
+        x->unit_ft[i] = t2[i] > 0.0f ? ft : 0.0f;
+        x->unit_fz[i] = t2[i] > 0.0f ? fz : 0.0f;
         float t = sqrtf(t2[i]) * scale;
         x->thrust_n[i] = t;
         if (t > T_EPS_N) {
-            x->alpha_rad[i] = atan2f(fz, ft); /* fz >= 0: in [0, pi] */
+            x->alpha_rad[i] = f_atan2(fz, ft); /* fz >= 0: in [0, pi] */
         }
-        if (t > T_EPS_N) { /* what the unit gives (an idle unit gives nothing) */
-            for (uint8_t k = 0; k < MIX_AXES; k++) {
-                x->achieved[k] += x->b[k][2u * i] * ft + x->b[k][2u * i + 1u] * fz;
-            }
-        }
-        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] / PI_F);
-        pulse_us[HAL_PWM_MOTOR0 + i] = t > T_EPS_N ? pulse(t / x->t_max_n) : 1000u;
+        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] * INV_PI_F);
+        pulse_us[HAL_PWM_MOTOR0 + i] = t > T_EPS_N ? pulse(t * inv_tmax) : 1000u;
     }
 }
 
@@ -183,11 +207,11 @@ void mix_neutral(mix_t *x, uint16_t pulse_us[2u * MIX_UNITS])
 {
     for (uint8_t i = 0; i < MIX_UNITS; i++) {
         x->thrust_n[i] = 0.0f;
-        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] / PI_F);
+        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] * INV_PI_F);
         pulse_us[HAL_PWM_MOTOR0 + i] = 1000u;
     }
-    for (uint8_t k = 0; k < MIX_AXES; k++) {
-        x->achieved[k] = 0.0f;
+    for (uint8_t i = 0; i < MIX_UNITS; i++) {
+        x->unit_ft[i] = x->unit_fz[i] = 0.0f;
     }
     x->sat_pos = x->sat_neg = 0;
 }

@@ -15,6 +15,8 @@ void nav_reset_origin(nav_t *n, const nav_cfg_t *c)
 {
     n->x = n->y = 0.0f;
     n->u = n->v = 0.0f;
+    n->fx_n = n->fy_n = 0.0f;
+    n->f_body[0] = n->f_body[1] = n->f_body[2] = 0.0f;
     n->path_m = 0.0f;
     n->yaw_imu_ref = n->yaw - c->yaw0_w_rad + n->yaw_imu_ref; /* the IMU's yaw now */
     n->yaw = c->yaw0_w_rad;
@@ -54,18 +56,39 @@ float nav_drag_n(const nav_cfg_t *c, float u)
     return c->k_lin * u + c->k_quad * u * f_abs(u);
 }
 
-void nav_propagate(nav_t *n, const nav_cfg_t *c, float fx_n, float fy_n, float dt_s)
+void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float fz[4], const float b[3][8], float dt_s)
 {
-    if (!(dt_s > 0.0f) || !f_isfinite(fx_n) || !f_isfinite(fy_n) || !(c->m_eff_kg > 0.0f)) {
+    if (!(dt_s > 0.0f) || !(c->m_eff_kg > 0.0f)) {
         return;
     }
-    n->u += (fx_n - nav_drag_n(c, n->u)) / c->m_eff_kg * dt_s;
-    n->v += (fy_n - nav_drag_n(c, n->v)) / c->m_eff_kg * dt_s;
+    float lag = c->lag_gain;
+    /* The units' structure (mix.h): Fx, Fy come from the tangential parts, Fz from the
+     * vertical ones only. */
+    float cmd[3] = {0.0f, 0.0f, 0.0f};
+    for (uint8_t i = 0; i < 4u; i++) {
+        cmd[0] += b[0][2u * i] * ft[i];
+        cmd[1] += b[1][2u * i] * ft[i];
+        cmd[2] += b[2][2u * i + 1u] * fz[i];
+    }
+    float f[3];
+    for (uint8_t k = 0; k < 3u; k++) {
+        if (f_isfinite(cmd[k])) {
+            n->f_body[k] += lag * (cmd[k] - n->f_body[k]);
+        }
+        f[k] = n->f_body[k];
+    }
+    /* Body force to the heading frame, small angles: cos ~ 1 - x^2/2, sin ~ x. */
+    float th = n->pitch, ph = n->roll;
+    float cth = 1.0f - 0.5f * th * th, cph = 1.0f - 0.5f * ph * ph;
+    n->fx_n = cth * f[0] + th * ph * f[1] + th * cph * f[2];
+    n->fy_n = cph * f[1] - ph * f[2];
+    n->u += (n->fx_n - nav_drag_n(c, n->u)) * c->inv_m_eff * dt_s;
+    n->v += (n->fy_n - nav_drag_n(c, n->v)) * c->inv_m_eff * dt_s;
     float cy = cosf(n->yaw), sy = sinf(n->yaw);
     n->vx = n->u * cy - n->v * sy;
     n->vy = n->u * sy + n->v * cy;
     n->x += n->vx * dt_s;
     n->y += n->vy * dt_s;
-    n->path_m += sqrtf(n->vx * n->vx + n->vy * n->vy) * dt_s;
+    n->path_m += (f_abs(n->u) + f_abs(n->v)) * dt_s; /* an upper bound of the path, no sqrt */
     n->sigma_h_m = c->dr_err0 + c->dr_err * n->path_m;
 }

@@ -7,9 +7,12 @@
  * mission start plus NAV_YAW0 (the robot is put in the water at the start point facing
  * NAV_YAW0; the IMU's yaw zero is its power-on heading). Depth of the centre: the sensor's
  * depth plus DEPTH_OFS (the sensor sits that far above the centre).
- * Speed: surge u from m_eff du/dt = F_x - (k_l u + k_q u|u|) with the achieved body force
- * F_x (mixer) and the drag coefficients as parameters (the same law the guidance inverts);
- * sway likewise. Position: x, y integrate the body velocity rotated by yaw. The water's
+ * Speed: surge u from m_eff du/dt = F_x - (k_l u + k_q u|u|) with the body force F_x the
+ * mixer commands, lagged by NAV_TAU_T (the motors' and nozzles' response), and the drag
+ * coefficients as parameters (the same law the guidance inverts); sway likewise. The turn's
+ * coupling of surge and sway (u' += r v, v' -= r u for a free sphere) is left out: against
+ * the pool model it made the estimate worse (the jets' lateral forces while a turn slews
+ * the nozzles are not known to the firmware); the guidance turns nearly in place instead. Position: x, y integrate the body velocity rotated by yaw. The water's
  * current and any unmodelled force are not seen: the horizontal error grows with the path,
  * and the honest figure is sigma_h = NAV_DR_ERR * path + NAV_DR_ERR0 (a parameter the lab
  * fits in the pool; the simulator's campaigns measure it). The vertical sigma is the
@@ -27,6 +30,9 @@ typedef struct {
     float yaw0_w_rad;   /* NAV_YAW0 */
     float depth_ofs_m;  /* DEPTH_OFS */
     float dr_err, dr_err0, z_sigma_m;
+    float tau_thrust_s; /* NAV_TAU_T: the jets' force follows the command with this lag */
+    float inv_m_eff;      /* 1 / m_eff_kg, kept by the owner of the config (no divides per step) */
+    float lag_gain;       /* dt / (tau_thrust + dt) for the step's dt */
 } nav_cfg_t;
 
 typedef struct {
@@ -39,6 +45,8 @@ typedef struct {
     float sigma_h_m, sigma_z_m;
     float yaw_imu_ref;        /* IMU yaw at the last position reset */
     float z_last;             /* for vz */
+    float fx_n, fy_n;         /* the body force the speed model is driven by (heading frame) */
+    float f_body[3];          /* the jets' body force as it really is (the command, lagged) */
     bool have_att, have_depth;
 } nav_t;
 
@@ -53,8 +61,12 @@ void nav_attitude(nav_t *n, const nav_cfg_t *c, const float euler_rad[3], const 
 /* New sensor depth, m. */
 void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s);
 
-/* Dead reckoning over dt with the achieved body forces Fx, Fy (N). */
-void nav_propagate(nav_t *n, const nav_cfg_t *c, float fx_n, float fy_n, float dt_s);
+/* Dead reckoning over dt from the jets' commanded forces (tangential ft, downward fz, per
+ * unit): their body force through b (the mixer's effectiveness rows Fx, Fy, Fz), lagged by
+ * NAV_TAU_T (motors and nozzles), its horizontal parts along and across the heading with
+ * the roll and pitch (small angles: a tilted robot's vertical thrust pushes it forward or
+ * sideways too). No trigonometry but the heading's. */
+void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float fz[4], const float b[3][8], float dt_s);
 
 /* The surge force that holds speed u against the drag law (the guidance's feedforward). */
 float nav_drag_n(const nav_cfg_t *c, float u);

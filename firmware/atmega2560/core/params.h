@@ -30,10 +30,12 @@ typedef enum {
     PARAM_GUIDE_SLOW_R, /* slow down within this distance of the point, m */
     PARAM_GUIDE_V_MIN,  /* slowest approach speed, m/s */
     PARAM_GUIDE_ROT,    /* self-rotation rate, rad/s */
+    PARAM_GUIDE_TURN,   /* heading error up to which the robot swims at full speed, rad */
     /* navigation */
     PARAM_NAV_M_EFF,    /* mass plus added mass in surge, kg */
     PARAM_NAV_K_LIN,    /* linear drag, N/(m/s) */
     PARAM_NAV_K_QUAD,   /* quadratic drag, N/(m/s)^2 */
+    PARAM_NAV_TAU_T,    /* lag of a jet's thrust behind its command, s */
     PARAM_NAV_YAW0,     /* heading of the robot at the start, in W, rad */
     PARAM_NAV_DR_ERR,   /* dead-reckoning error per metre swum (1 sigma), m/m */
     PARAM_NAV_DR_ERR0,  /* position sigma at the start, m */

@@ -48,20 +48,20 @@ float pid_update(pid_loop_t *p, float setpoint, float measurement, float dt_s, i
         e = pid_wrap_pi(e);
     }
     /* Derivative on the measurement (no kick when the setpoint steps), low-pass filtered. */
+    if (dt_s != p->c_dt || p->d_hz != p->c_dhz) { /* two divisions, once */
+        p->c_dt = dt_s;
+        p->c_dhz = p->d_hz;
+        p->c_inv_dt = 1.0f / dt_s;
+        p->c_alpha = p->d_hz > 0.0f ? dt_s / (1.0f / (TWO_PI_F * p->d_hz) + dt_s) : 1.0f;
+    }
     float d = 0.0f;
     if (p->primed) {
         float dm = measurement - p->last_meas;
         if (p->wrap) {
             dm = pid_wrap_pi(dm);
         }
-        float raw = dm / dt_s;
-        if (p->d_hz > 0.0f) {
-            float rc = 1.0f / (TWO_PI_F * p->d_hz);
-            float a = dt_s / (rc + dt_s);
-            d = p->d_filt + a * (raw - p->d_filt);
-        } else {
-            d = raw;
-        }
+        float raw = dm * p->c_inv_dt;
+        d = p->d_filt + p->c_alpha * (raw - p->d_filt);
     }
     /* Integrator: not further into a saturation. */
     float step = p->ki * e * dt_s;

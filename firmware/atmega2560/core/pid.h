@@ -23,6 +23,8 @@ typedef struct {
     float d_filt;    /* filtered d(measurement)/dt */
     float last_meas;
     bool primed;     /* last_meas holds a value */
+    /* cached for the last dt and d_hz (the step's period does not change): 1/dt, filter gain */
+    float c_dt, c_dhz, c_inv_dt, c_alpha;
 } pid_loop_t;
 
 /* Gains and limits; the state starts at rest. */

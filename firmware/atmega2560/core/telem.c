@@ -23,12 +23,13 @@ static uint8_t period(float hz)
 
 static bool due(telem_t *t, uint8_t s, float hz)
 {
-    uint8_t per = period(hz);
-    if (per == 0) {
-        return false;
-    }
     if (t->countdown[s] > 1u) {
         t->countdown[s]--;
+        return false;
+    }
+    uint8_t per = period(hz); /* one division per frame sent, not per tick */
+    if (per == 0) {
+        t->countdown[s] = 25u; /* off: look at the rate again in half a second */
         return false;
     }
     t->countdown[s] = per;
@@ -60,24 +61,30 @@ static void position(const ctl_t *c, const link_t *l, uint32_t now_ms)
 void telem_tick(telem_t *t, const ctl_t *c, const params_t *p, const link_t *host, const link_t *camera, uint32_t now_ms)
 {
     mavlink_message_t msg;
+    /* One stream a tick at most (a frame costs 3 to 7 thousand cycles): a stream that comes
+     * due while another is sent waits a tick (its countdown stays at 1). */
     if (due(t, TEL_ATT, params_get(p, PARAM_TEL_ATT_HZ))) {
         attitude(c, host, now_ms);
+        return;
     }
     if (due(t, TEL_POS, params_get(p, PARAM_TEL_POS_HZ))) {
         position(c, host, now_ms);
+        return;
     }
-    if (due(t, TEL_EST, params_get(p, PARAM_TEL_POS_HZ) / 5.0f) && link_can_send(host, MAVLINK_MSG_ID_ESTIMATOR_STATUS_LEN)) {
+    if (due(t, TEL_EST, params_get(p, PARAM_TEL_POS_HZ) * 0.2f) && link_can_send(host, MAVLINK_MSG_ID_ESTIMATOR_STATUS_LEN)) {
         mavlink_msg_estimator_status_pack_chan(SUR_SYSID, SUR_COMPID, host->chan, &msg, (uint64_t)now_ms * 1000u,
                                                ESTIMATOR_ATTITUDE | ESTIMATOR_VELOCITY_HORIZ | ESTIMATOR_POS_HORIZ_REL
                                                    | ESTIMATOR_POS_VERT_ABS | ESTIMATOR_PRED_POS_HORIZ_REL,
                                                0, 0, 0, 0, 0, 0, c->nav.sigma_h_m, c->nav.sigma_z_m);
         (void)link_send(host, &msg);
+        return;
     }
     if (due(t, TEL_SRV, params_get(p, PARAM_TEL_SRV_HZ)) && link_can_send(host, MAVLINK_MSG_ID_SERVO_OUTPUT_RAW_LEN)) {
         const uint16_t *u = c->pulse_us;
         mavlink_msg_servo_output_raw_pack_chan(SUR_SYSID, SUR_COMPID, host->chan, &msg, now_ms * 1000u, 0, u[0], u[1], u[2],
                                                u[3], u[4], u[5], u[6], u[7], 0, 0, 0, 0, 0, 0, 0, 0);
         (void)link_send(host, &msg);
+        return;
     }
     if (due(t, TEL_PRS, params_get(p, PARAM_TEL_PRS_HZ)) && link_can_send(host, MAVLINK_MSG_ID_SCALED_PRESSURE_LEN)) {
         const ms5837_t *b = &c->sense.baro;
@@ -86,6 +93,7 @@ void telem_tick(telem_t *t, const ctl_t *c, const params_t *p, const link_t *hos
         mavlink_msg_scaled_pressure_pack_chan(SUR_SYSID, SUR_COMPID, host->chan, &msg, now_ms, p_hpa, diff,
                                               (int16_t)b->temp_c100, 0);
         (void)link_send(host, &msg);
+        return;
     }
     if (due(t, TEL_CAM, params_get(p, PARAM_TEL_CAM_HZ))) {
         attitude(c, camera, now_ms);

@@ -3,8 +3,8 @@
  * spread over different 50 Hz ticks: ATTITUDE, LOCAL_POSITION_NED (+ ESTIMATOR_STATUS with
  * the dead-reckoning sigma at a fifth of its rate), SERVO_OUTPUT_RAW, SCALED_PRESSURE on the
  * host link; ATTITUDE and LOCAL_POSITION_NED on the camera link (the camera removes the
- * robot's own motion with them). A stream whose frame does not fit the TX queue this tick
- * is skipped, not queued.
+ * robot's own motion with them). One stream a tick at most, to bound the step's cycles; a
+ * stream whose frame does not fit the TX queue this tick is skipped, not queued.
  */
 #ifndef SUR_TELEM_H
 #define SUR_TELEM_H

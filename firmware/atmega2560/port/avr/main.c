@@ -218,11 +218,14 @@ int main(void)
     uint32_t busy = 0, step_max = 0;
     uint8_t ticks_in_second = 0;
     uint32_t t_wake = now_counts();
+    bool poll = true;
     for (;;) {
         watchdog_feed();
-        GPIOR0 = 3;
-        app_poll(&app);
-        GPIOR0 = 4;
+        if (poll) { /* woken for the loop, not just by a sensor byte or a pulse edge */
+            GPIOR0 = 3;
+            app_poll(&app);
+            GPIOR0 = 4;
+        }
         while (tick_pending) {
             ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { tick_pending--; }
             uint32_t t0 = now_counts();
@@ -252,7 +255,7 @@ int main(void)
         }
         busy += now_counts() - t_wake;
         cli();
-        if (!tick_pending && !port_uart_rx_pending()) {
+        if (!tick_pending && !port_uart_rx_pending() && !app_busy(&app)) {
             sleep_enable();
             sei();
             sleep_cpu();
@@ -260,5 +263,6 @@ int main(void)
         }
         sei();
         t_wake = now_counts();
+        poll = tick_pending || port_uart_rx_pending() || app_busy(&app);
     }
 }

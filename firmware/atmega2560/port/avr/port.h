@@ -15,6 +15,6 @@ void port_pwm_init(void);
 void port_pwm_period(void); /* from the Timer1 overflow: a new 20 ms period begins */
 void port_twi_init(void);
 bool port_uart_tx_idle(uint8_t uart);
-bool port_uart_rx_pending(void);
+bool port_uart_rx_pending(void); /* host bytes, or a sensor ring half full */
 
 #endif

@@ -166,12 +166,12 @@ uint16_t hal_uart_rx_lost(uint8_t uart)
     return v;
 }
 
+/* The loop has work now: a host byte (the protocol answers at once), or a sensor ring half
+ * full (its bytes are otherwise taken at the next 50 Hz tick: the IMU's 33 bytes a tick fit
+ * its 64-byte ring, a burst of camera reports may not fit its 128). */
 bool port_uart_rx_pending(void)
 {
-    for (uint8_t u = 0; u < HAL_UART_COUNT; u++) {
-        if (ring_used(&uarts[u].rx)) {
-            return true;
-        }
-    }
-    return false;
+    return ring_used(&uarts[HAL_UART_HOST].rx) != 0
+        || ring_used(&uarts[HAL_UART_CAMERA].rx) >= (uint8_t)(sizeof cam_rx / 2u)
+        || ring_used(&uarts[HAL_UART_IMU].rx) >= (uint8_t)(sizeof imu_rx / 2u);
 }
