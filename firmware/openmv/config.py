@@ -1,0 +1,64 @@
+# SUR IV camera configuration: everything the lab may change, in one place (SI units).
+# Plain MicroPython (also imported by CPython tests and the PC emulation).
+
+# ---- camera link (DESIGN.md: 250000 8N1 is exact at the autopilot's 16 MHz)
+UART_BUS = 3                 # OpenMV4 H7: UART 3 is P4 (TX) / P5 (RX)
+BAUD = 250000
+UART_TIMEOUT_CHAR_MS = 2     # a char is 40 us at 250000 baud; 2 ms is far above
+SYSID = 1                    # the robot's system id
+COMPID = 100                 # MAV_COMP_ID_CAMERA
+AUTOPILOT_SYSID = 1          # ATTITUDE / LOCAL_POSITION_NED come from sysid 1 compid 1
+AUTOPILOT_COMPID = 1
+HEARTBEAT_PERIOD_MS = 1000
+MAX_REPORTS_PER_FRAME = 4    # nearest tracks first; 62 bytes each
+
+# ---- sensor and lens (QVGA RGB565; DESIGN.md: horizontal FOV 90 deg, vertical from 4:3)
+WIDTH = 320
+HEIGHT = 240
+HFOV_DEG = 90.0
+SETTLE_MS = 2000             # auto gain / white balance settle, then they are frozen
+FRAME_LATENCY_MS = 0         # exposure-to-snapshot delay subtracted from the frame time
+LENS_OFFSET_B = (0.20, 0.0, 0.0)   # lens position in body B (front of the sphere), m;
+                                   # the camera looks along body x, image right = body y,
+                                   # image down = body z
+
+# ---- detection: find_blobs arguments
+X_STRIDE = 2
+Y_STRIDE = 1
+PIXELS_THRESHOLD = 12
+AREA_THRESHOLD = 12
+MERGE_MARGIN = 2             # blobs of the same class closer than this (pixels) are merged
+BORDER_PX = 1                # a blob this close to the frame edge is truncated
+
+# One entry per colour class, in find_blobs threshold order (blob.code() = 1 << index).
+# lab: (L_min, L_max, A_min, A_max, B_min, B_max), OpenMV's LAB.
+# shape: "sphere", "hemisphere" (flat face up), "cylinder" (vertical axis).
+# radius_m, half_height_m: the physical size the lab measured. Range comes from the blob's
+# apparent size against this size (see camgeom.py): a wrong size scales the range.
+# sigma_radius_m: how well the lab knows that size.
+CLASSES = (
+    {"name": "red", "lab": (15, 90, 25, 127, 5, 127), "shape": "sphere",
+     "radius_m": 0.125, "half_height_m": 0.125, "sigma_radius_m": 0.005},
+    {"name": "green", "lab": (15, 95, -128, -20, 10, 127), "shape": "cylinder",
+     "radius_m": 0.10, "half_height_m": 0.50, "sigma_radius_m": 0.005},
+    {"name": "yellow", "lab": (40, 100, -25, 12, 40, 127), "shape": "hemisphere",
+     "radius_m": 0.15, "half_height_m": 0.075, "sigma_radius_m": 0.005},
+)
+
+# ---- measurement noise model (1 sigma), used by the tracker
+BEARING_SIGMA_PX = 0.35      # centroid noise, pixels
+AREA_SIGMA_K = 0.6           # relative area noise = AREA_SIGMA_K / sqrt(pixels)
+
+# ---- tracker
+GATE_CHI2 = 16.0             # association gate on the 3-axis normalised innovation
+CONFIRM_HITS = 3             # detections before a track is reported
+EXPIRY_MS = 500              # a track not seen for this long is dropped (reported LOST once)
+ACCEL_SIGMA = 0.08           # white-acceleration process noise, m/s^2/sqrt(Hz)
+VEL_PRIOR_SIGMA = 0.3        # velocity spread of a new track, m/s
+DYNAMIC_SPEED_MIN = 0.03     # m/s: slower than this is static whatever the sigma
+DYNAMIC_K = 3.0              # dynamic when speed > DYNAMIC_K * sigma_vel (and the minimum)
+MAX_TRACKS = 8
+
+# ---- robot pose (ATTITUDE / LOCAL_POSITION_NED from the autopilot at 10 Hz)
+POSE_EXTRAPOLATE_MS = 300    # beyond this past the newest pose sample, hold it
+OFFSET_DRIFT_GAIN = 0.02     # clock offset filter: slow pull towards later samples
