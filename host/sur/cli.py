@@ -3,6 +3,7 @@
     sur upload MISSION --port URL [--baud 115200] [--timeout S] [--retries N]
     sur download --port URL -o MISSION
     sur clear --port URL
+    sur camera deploy --drive PATH             (the OpenMV scripts onto the camera's USB drive)
     sur plan ... / sur bench planners ...      (from sur.plan.cli)
 
 URL is anything pyserial's ``serial_for_url`` opens: /dev/ttyUSB0, /dev/pts/N, socket://host:port.
@@ -160,11 +161,33 @@ def _download_parser(p):
                    help="QGC WPL 110 file to write (written only when the whole mission arrived)")
 
 
+def do_camera_deploy(args, session: Session) -> int:
+    from . import camera
+    written = camera.deploy(args.drive)
+    print(f"copied {len(written)} scripts to {args.drive} (compiled with {camera.mpy_cross_version()}); "
+          "reset the camera or power-cycle it to run main.py")
+    return 0
+
+
+def _camera_parser(p):
+    sub = p.add_subparsers(dest="camera_cmd", required=True, metavar="ACTION")
+    d = sub.add_parser("deploy", help="copy firmware/openmv/*.py to the camera's USB drive",
+                       description="check that every script compiles with mpy-cross 1.26, then copy "
+                                   "them to the OpenMV's USB drive (temporary file, then rename)")
+    d.add_argument("--drive", required=True, metavar="PATH",
+                   help="the mounted camera drive, e.g. /media/$USER/OPENMV")
+
+
+def do_camera(args, session: Session) -> int:
+    return do_camera_deploy(args, session)
+
+
 # name -> (handler, argparse factory, help)
 COMMANDS = {
     "upload": (do_upload, _upload_parser, "write a mission file to the robot"),
     "download": (do_download, _download_parser, "read the robot's mission into a file"),
     "clear": (do_clear, _transfer_args, "erase the robot's mission"),
+    "camera": (do_camera, _camera_parser, "the OpenMV camera's scripts (deploy)"),
 }
 
 
