@@ -9,14 +9,23 @@ BUILD    := build
 PORT     ?= /dev/ttyACM0
 
 APT_PKGS := gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev avrdude \
-            python3-venv python3-dev build-essential pkg-config
+            python3-venv python3-dev build-essential pkg-config nodejs npm
 SUDO     := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 # ---------------------------------------------------------------- setup
 SETUP_STAMP := $(VENV)/.setup-stamp
+MPY_WASM_VERSION := 1.26.0
+NPM_STAMP := $(BUILD)/npm/.stamp-$(MPY_WASM_VERSION)
 
 .PHONY: setup
-setup: $(SETUP_STAMP)
+setup: $(SETUP_STAMP) $(NPM_STAMP)
+
+# Real MicroPython for the camera tests: the WebAssembly port under node (pinned).
+$(NPM_STAMP): $(BUILD)/.apt-stamp
+	@mkdir -p $(BUILD)/npm
+	npm install --prefix $(BUILD)/npm --no-audit --no-fund --silent \
+	  @micropython/micropython-webassembly-pyscript@$(MPY_WASM_VERSION)
+	@touch $@
 
 $(BUILD)/.apt-stamp:
 	@mkdir -p $(BUILD)
