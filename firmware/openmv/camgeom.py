@@ -19,7 +19,8 @@
 #   vertical position is that of the visible part's centroid, half_height the larger of the
 #   visible half-extent and the configured one.
 # The silhouette must be whole: a blob touching the frame border (config.BORDER_PX) is
-# truncated and gives too long a range, so it is not measured.
+# truncated and gives too long a range, so it is not measured (a cylinder only needs its
+# width whole: it may run off the top and bottom of the frame).
 import math
 
 
@@ -39,10 +40,15 @@ class Pinhole:
         """(u, v) of a point in C with x > 0 (continuous pixel coordinates)."""
         return (self.cu + self.f * y / x, self.cv + self.f * z / x)
 
-    def truncated(self, blob, border):
-        return (blob.x() < border or blob.y() < border
-                or blob.x() + blob.w() > self.width - border
-                or blob.y() + blob.h() > self.height - border)
+    def truncated(self, blob, border, shape="sphere"):
+        """True when the blob touches the frame border (within ``border`` pixels) where its
+        size would be cut: left or right for every shape, top or bottom except for a
+        cylinder (whose range comes from its width alone)."""
+        if blob.x() < border or blob.x() + blob.w() > self.width - border:
+            return True
+        if shape == "cylinder":
+            return False
+        return blob.y() < border or blob.y() + blob.h() > self.height - border
 
     def measure(self, blob, cls, bearing_sigma_px, area_sigma_k):
         """Position (x, y, z) in C of the obstacle centre, 1-sigma (range, lateral), and the

@@ -30,33 +30,37 @@ AREA_THRESHOLD = 12
 MERGE_MARGIN = 2             # blobs of the same class closer than this (pixels) are merged
 BORDER_PX = 1                # a blob this close to the frame edge is truncated
 
-# One entry per colour class, in find_blobs threshold order (blob.code() = 1 << index).
+# One entry per colour class, in find_blobs threshold order (blob.code() = 1 << index; a
+# pixel goes to the first class that takes it). The defaults are tuned on the renderer's
+# pool (hil/camera/render.py: pale blue tiles, LAB A <= -4 and B <= -3) for SCENARIO.md's
+# colours red [220, 40, 40], green [40, 200, 60], yellow [230, 220, 40] out to 2.5-3 m, where
+# the water has taken most of the red: measure them again in the real pool.
 # lab: (L_min, L_max, A_min, A_max, B_min, B_max), OpenMV's LAB.
 # shape: "sphere", "hemisphere" (flat face up), "cylinder" (vertical axis).
 # radius_m, half_height_m: the physical size the lab measured. Range comes from the blob's
 # apparent size against this size (see camgeom.py): a wrong size scales the range.
 # sigma_radius_m: how well the lab knows that size.
 CLASSES = (
-    {"name": "red", "lab": (15, 90, 25, 127, 5, 127), "shape": "sphere",
+    {"name": "red", "lab": (5, 95, 8, 127, -5, 127), "shape": "sphere",
      "radius_m": 0.125, "half_height_m": 0.125, "sigma_radius_m": 0.005},
-    {"name": "green", "lab": (15, 95, -128, -20, 10, 127), "shape": "cylinder",
+    {"name": "green", "lab": (5, 95, -128, -41, 12, 127), "shape": "cylinder",
      "radius_m": 0.10, "half_height_m": 0.50, "sigma_radius_m": 0.005},
-    {"name": "yellow", "lab": (40, 100, -25, 12, 40, 127), "shape": "hemisphere",
+    {"name": "yellow", "lab": (20, 100, -40, 20, 30, 127), "shape": "hemisphere",
      "radius_m": 0.15, "half_height_m": 0.075, "sigma_radius_m": 0.005},
 )
 
 # ---- measurement noise model (1 sigma), used by the tracker
 BEARING_SIGMA_PX = 0.35      # centroid noise, pixels
-AREA_SIGMA_K = 0.6           # relative area noise = AREA_SIGMA_K / sqrt(pixels)
+AREA_SIGMA_K = 0.25          # relative area noise = AREA_SIGMA_K / sqrt(pixels)
 
 # ---- tracker
 GATE_CHI2 = 16.0             # association gate on the 3-axis normalised innovation
 CONFIRM_HITS = 3             # detections before a track is reported
 EXPIRY_MS = 500              # a track not seen for this long is dropped (reported LOST once)
-ACCEL_SIGMA = 0.08           # white-acceleration process noise, m/s^2/sqrt(Hz)
+ACCEL_SIGMA = 0.03           # white-acceleration process noise, m/s^2/sqrt(Hz)
 VEL_PRIOR_SIGMA = 0.3        # velocity spread of a new track, m/s
 DYNAMIC_SPEED_MIN = 0.03     # m/s: slower than this is static whatever the sigma
-DYNAMIC_K = 3.0              # dynamic when speed > DYNAMIC_K * sigma_vel (and the minimum)
+DYNAMIC_K = 2.5             # dynamic when speed > DYNAMIC_K * sigma_vel (and the minimum)
 MAX_TRACKS = 8
 
 # ---- robot pose (ATTITUDE / LOCAL_POSITION_NED from the autopilot at 10 Hz)

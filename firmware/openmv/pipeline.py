@@ -60,7 +60,7 @@ class Camera:
                 ci += 1
             if ci >= len(cfg.CLASSES) or code != (1 << ci):
                 continue  # a merge of two classes: ambiguous
-            if self.geom.truncated(b, cfg.BORDER_PX):
+            if self.geom.truncated(b, cfg.BORDER_PX, cfg.CLASSES[ci]["shape"]):
                 continue
             m = self.geom.measure(b, cfg.CLASSES[ci], cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K)
             if m is None:
