@@ -65,4 +65,4 @@ MAX_TRACKS = 8
 
 # ---- robot pose (ATTITUDE / LOCAL_POSITION_NED from the autopilot at 10 Hz)
 POSE_EXTRAPOLATE_MS = 300    # beyond this past the newest pose sample, hold it
-OFFSET_DRIFT_GAIN = 0.02     # clock offset filter: slow pull towards later samples
+OFFSET_SLEW_PPM = 200        # clock offset filter: how fast the estimate may sink

@@ -30,7 +30,7 @@ class Camera:
     def __init__(self, cfg, width=None, height=None):
         self.cfg = cfg
         self.geom = camgeom.Pinhole(width or cfg.WIDTH, height or cfg.HEIGHT, cfg.HFOV_DEG)
-        self.pose = pose.Pose(cfg.POSE_EXTRAPOLATE_MS, cfg.OFFSET_DRIFT_GAIN)
+        self.pose = pose.Pose(cfg.POSE_EXTRAPOLATE_MS, cfg.OFFSET_SLEW_PPM)
         self.tracker = tracker.Tracker(cfg)
         self.packer = surlink.Packer(cfg.SYSID, cfg.COMPID)
         self.parser = surlink.Parser()

@@ -4,9 +4,10 @@
 # Clock: every ATTITUDE carries the autopilot's time_boot_ms. When it is parsed, the camera's
 # own time (ms) is taken; sample = autopilot_ms - camera_ms underestimates the true offset by
 # the message's latency (line time plus the wait until the camera's loop reads the UART, up
-# to a frame). The filter keeps the largest sample (the least delayed one) and lets the
-# estimate sink slowly (config.OFFSET_DRIFT_GAIN) towards smaller samples, so the two clocks
-# may drift apart. Frame time in the autopilot's clock = camera_ms + offset.
+# to a frame). The filter keeps the largest sample (the least delayed one), and lets the
+# estimate sink at config.OFFSET_SLEW_PPM of the elapsed time (then the next sample above
+# it lifts it again), so the two clocks may drift apart by that much (crystals: < 100 ppm).
+# Frame time in the autopilot's clock = camera_ms + offset.
 #
 # Pose: the two newest samples of each message, linearly interpolated at the frame time;
 # past the newest, position is extrapolated with its velocity and attitude with the body
@@ -36,9 +37,10 @@ def _wrap(a):
 
 
 class Pose:
-    def __init__(self, extrapolate_ms=300, drift_gain=0.02):
+    def __init__(self, extrapolate_ms=300, slew_ppm=200):
         self.extrapolate_ms = extrapolate_ms
-        self.drift_gain = drift_gain
+        self.slew = slew_ppm * 1e-6
+        self.offset_at_ms = 0
         self.att = []   # newest last: (t_ms, roll, pitch, yaw, p, q, r)
         self.pos = []   # (t_ms, x, y, z, vx, vy, vz)
         self.offset_ms = None
@@ -46,10 +48,11 @@ class Pose:
     def on_attitude(self, f, camera_ms):
         t = f[0]
         sample = t - camera_ms
+        if self.offset_ms is not None:
+            self.offset_ms -= self.slew * (camera_ms - self.offset_at_ms)
         if self.offset_ms is None or sample > self.offset_ms:
             self.offset_ms = sample
-        else:
-            self.offset_ms += self.drift_gain * (sample - self.offset_ms)
+        self.offset_at_ms = camera_ms
         self._push(self.att, f)
 
     def on_local_position(self, f):

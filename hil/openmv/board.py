@@ -135,6 +135,15 @@ class Board:
         exec(compile(path.read_text(), str(path), "exec"), mod.__dict__)
         return mod
 
+    def load_module(self, script_dir, name):
+        """Load the hardware-free module ``name`` of ``script_dir`` in this board's private
+        namespace (for tests: the camera's modules under CPython without running main.py)."""
+        self.script_dir = Path(script_dir)
+        mod = self._script_module(name)
+        if mod is None:
+            raise ImportError(f"{self.script_dir / (name + '.py')}: no such module")
+        return mod
+
     # ---------------------------------------------------------------- caller side
     def start(self, script: Path) -> None:
         script = Path(script)
