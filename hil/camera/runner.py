@@ -61,6 +61,12 @@ def _lerp_obstacles(a, b, s):
     return out
 
 
+def lens_pose(pose, lens_b):
+    """(lens position in W, R_WB) of a robot pose (x, y, z, roll, pitch, yaw)."""
+    R = rot_zyx(pose[3], pose[4], pose[5])
+    return np.asarray(pose[:3], dtype=np.float64) + R @ np.asarray(lens_b, dtype=np.float64), R
+
+
 class CameraRunner:
     """One camera. ``camera_mode`` "render" runs ``script_dir/main.py`` on rendered frames;
     "model" draws reports from ``hil/camera/model_table.json`` (see :mod:`.model`)."""
@@ -100,13 +106,9 @@ class CameraRunner:
         s = 0.0 if t1 <= t0 else max(0.0, (t_s - t0) / (t1 - t0))
         return _lerp_pose(p0, p1, s), _lerp_obstacles(o0, o1, s)
 
-    def lens_pose(self, pose):
-        R = rot_zyx(pose[3], pose[4], pose[5])
-        return np.asarray(pose[:3], dtype=np.float64) + R @ self.lens_b, R
-
     def _frame(self, t_s: float) -> np.ndarray:
         pose, obs = self.world_at(t_s)
-        o, R = self.lens_pose(pose)
+        o, R = lens_pose(pose, self.lens_b)
         return self.renderer.render(o, R, obs)
 
     # ------------------------------------------------------------ the interface

@@ -1,0 +1,82 @@
+# Replays recorded camera inputs through firmware/openmv/pipeline.py and prints, per frame,
+# the bytes it sends (hex). Runs unchanged under CPython and under MicroPython (the
+# WebAssembly port, via tools/mpy_wasm.mjs, which puts the modules on sys.path and the
+# input at /input).
+#
+#   python tests/camera_replay.py INPUT.json firmware/openmv
+#   node tools/mpy_wasm.mjs firmware/openmv tests/camera_replay.py INPUT.json
+#
+# INPUT.json: {"frames": [[camera_ms, rx_hex, [[x, y, w, h, pixels, cxf, cyf, code], ...]], ...]}
+# The first line is "impl NAME" (sys.implementation.name), the last "cost_us N FRAMES": the
+# time spent in feed + step (track + pack).
+import sys
+import json
+import binascii
+
+try:
+    import time
+    ticks = time.ticks_us
+    def elapsed(a, b):
+        return time.ticks_diff(b, a)
+except AttributeError:  # CPython
+    import time
+    def ticks():
+        return int(time.perf_counter() * 1e6)
+    def elapsed(a, b):
+        return b - a
+
+if len(sys.argv) > 2:
+    path = sys.argv[1]
+    sys.path.insert(0, sys.argv[2])
+else:
+    path = "/input"
+
+import config
+import pipeline
+
+
+class Blob:
+    def __init__(self, v):
+        self.v = v
+
+    def x(self):
+        return self.v[0]
+
+    def y(self):
+        return self.v[1]
+
+    def w(self):
+        return self.v[2]
+
+    def h(self):
+        return self.v[3]
+
+    def pixels(self):
+        return self.v[4]
+
+    def cxf(self):
+        return self.v[5]
+
+    def cyf(self):
+        return self.v[6]
+
+    def code(self):
+        return self.v[7]
+
+
+print("impl", sys.implementation.name)
+with open(path) as f:
+    doc = json.load(f)
+cam = pipeline.Camera(config)
+cost = 0
+n = 0
+for t_ms, rx, blobs in doc["frames"]:
+    bl = [Blob(b) for b in blobs]
+    t0 = ticks()
+    if rx:
+        cam.feed(binascii.unhexlify(rx), t_ms)
+    out = cam.step(bl, t_ms)
+    cost += elapsed(t0, ticks())
+    n += 1
+    print(binascii.hexlify(out).decode())
+print("cost_us", cost, n)
