@@ -32,12 +32,12 @@
   </enums>
   <messages>
     <message id="43000" name="SUR_OBSTACLE">
-      <description>One obstacle measured by the camera, in the robot body frame B (x forward, y right, z down), SI units.</description>
-      <field type="uint32_t" name="time_boot_ms" units="ms">Camera time of the frame the estimate belongs to.</field>
+      <description>One obstacle tracked by the camera (sysid 1, compid MAV_COMP_ID_CAMERA), SI units. Position relative to the robot centre at the frame time, in the robot body frame B (x forward, y right, z down); velocity relative to the water (the robot's own motion removed with the ATTITUDE and LOCAL_POSITION_NED the autopilot sends the camera; a water current is not seen), in B axes. Without those messages the camera takes the robot as still.</description>
+      <field type="uint32_t" name="time_boot_ms" units="ms">Time of the frame the estimate belongs to, in the AUTOPILOT's clock (its time since boot): the camera's frame time plus the offset autopilot_ms - camera_ms it estimates (filtered) from the time_boot_ms of the ATTITUDE messages it receives; the camera's own time since boot while it has received none.</field>
       <field type="float" name="x" units="m">Obstacle centre, body x.</field>
       <field type="float" name="y" units="m">Obstacle centre, body y.</field>
       <field type="float" name="z" units="m">Obstacle centre, body z.</field>
-      <field type="float" name="vx" units="m/s">Obstacle velocity relative to the water, body x.</field>
+      <field type="float" name="vx" units="m/s">Obstacle velocity relative to the water, body x axis.</field>
       <field type="float" name="vy" units="m/s">Obstacle velocity, body y.</field>
       <field type="float" name="vz" units="m/s">Obstacle velocity, body z.</field>
       <field type="float" name="radius" units="m">Radius of the obstacle's bounding sphere in the horizontal plane.</field>
