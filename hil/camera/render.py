@@ -13,8 +13,9 @@ meets the nearest of: the pool's walls, floor and water surface (a box), and the
 - Sensor: Gaussian noise (``NOISE_SIGMA`` of 8-bit levels) drawn from a seeded bank of
   noise fields (rolled by a random offset each frame), then RGB565 by truncation.
 
-The obstacle-free background depends only on the camera pose and is cached for the last
-pose, so a still or slowly stepped camera pays only for the obstacles' pixels.
+The obstacle-free background depends only on the camera pose: it is traced on 2 x 2 pixel
+blocks and cached for the last pose, so a still camera pays only for the obstacles' pixels
+(each traced at full resolution inside the image box of its bounding sphere).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ AMBIENT = 0.65
 DIFFUSE = 0.35
 NOISE_SIGMA = 2.0
 NOISE_BANK = 4
+BG_BLOCK = 2
 
 
 def rot_zyx(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -53,6 +55,7 @@ class Renderer:
         w, h = scene.camera.resolution
         self.w, self.h = w, h
         f = (w / 2.0) / math.tan(math.radians(scene.camera.hfov_deg) / 2.0)
+        self.f, self.cu, self.cv = f, w / 2.0, h / 2.0
         u = (np.arange(w) + 0.5 - w / 2.0) / f
         v = (np.arange(h) + 0.5 - h / 2.0) / f
         rays = np.empty((h, w, 3), dtype=np.float64)
@@ -61,6 +64,18 @@ class Renderer:
         rays[..., 2] = v[:, None]
         rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
         self.rays_b = rays.reshape(-1, 3)
+        # the background is traced at the centres of 2 x 2 pixel blocks (a quarter of the
+        # rays) and repeated: walls and floor are smooth but for the tile grout lines
+        hb, wb = h // BG_BLOCK, w // BG_BLOCK
+        ub = (np.arange(wb) * BG_BLOCK + BG_BLOCK / 2.0 - w / 2.0) / f
+        vb = (np.arange(hb) * BG_BLOCK + BG_BLOCK / 2.0 - h / 2.0) / f
+        rb = np.empty((hb, wb, 3), dtype=np.float32)
+        rb[..., 0] = 1.0
+        rb[..., 1] = ub[None, :]
+        rb[..., 2] = vb[:, None]
+        rb /= np.linalg.norm(rb, axis=-1, keepdims=True)
+        self.rays_bg = rb.reshape(-1, 3)
+        self._bg_shape = (hb, wb)
         self.box = scene.pool_box()
         self.rng = np.random.default_rng(seed)
         self.noise = noise
@@ -74,44 +89,66 @@ class Renderer:
 
     # ------------------------------------------------------------ background
     def _background(self, o: np.ndarray, R: np.ndarray):
+        """(hit distance, final colour after the water), per pixel, of the empty pool; kept
+        for the last pose."""
         key = (tuple(np.round(o, 6)), tuple(np.round(R, 6).ravel()))
         if key == self._bg_key:
             return self._bg
         self.stats["background_renders"] += 1
-        d = self.rays_b @ R.T
-        n = d.shape[0]
-        t = np.full(n, np.inf)
-        face = np.zeros(n, dtype=np.int8)
+        d = self.rays_bg @ R.T.astype(np.float32)
+        of = o.astype(np.float32)
+        lo = np.array([b[0] for b in self.box], dtype=np.float32) - of
+        hi = np.array([b[1] for b in self.box], dtype=np.float32) - of
         with np.errstate(divide="ignore", invalid="ignore"):
-            for axis in range(3):
-                lo, hi = self.box[axis]
-                da = d[:, axis]
-                th = np.where(da > 0, (hi - o[axis]) / da, np.where(da < 0, (lo - o[axis]) / da, np.inf))
-                better = th < t
-                t = np.where(better, th, t)
-                face = np.where(better, axis * 2 + (da > 0), face)
-        t = np.maximum(t, 1e-3)
-        p = o[None, :] + d * t[:, None]
-        # tiles: grout where either in-plane coordinate is near a tile edge
-        col = np.empty((n, 3), dtype=np.float32)
-        inplane = {0: (1, 2), 1: (0, 2), 2: (0, 1)}
-        axis_of = face // 2
-        grout = np.zeros(n, dtype=bool)
-        for a, (i, j) in inplane.items():
-            m = axis_of == a
-            for c in (i, j):
-                frac = np.mod(p[m, c], TILE_M)
-                g = (frac < GROUT_M) | (frac > TILE_M - GROUT_M)
-                grout[np.flatnonzero(m)[g]] = True
-        col[:] = TILE_RGB
-        col[grout] = GROUT_RGB
-        surface = face == 4  # z axis, going up (d_z < 0): the water surface from below
+            ta = np.where(d > 0, hi, lo) / d
+        np.copyto(ta, np.float32(np.inf), where=~(ta >= 0))
+        axis = np.argmin(ta, axis=1)
+        t = np.maximum(ta[np.arange(ta.shape[0]), axis], np.float32(1e-3))
+        p = of + d * t[:, None]
+        frac = p - np.floor(p * np.float32(1.0 / TILE_M)) * np.float32(TILE_M)
+        g3 = (frac < GROUT_M) | (frac > TILE_M - GROUT_M)           # near a tile edge, per coordinate
+        g3[np.arange(p.shape[0]), axis] = False                       # only the in-plane ones count
+        grout = g3.any(axis=1)
+        col = np.where(grout[:, None], GROUT_RGB[None, :], TILE_RGB[None, :]).astype(np.float32)
+        surface = (axis == 2) & (d[:, 2] < 0)  # the water surface, from below
+        # light dimmed by the depth of the lit point, then the water along the ray: one exp
+        zl = np.where(surface, np.float32(0.0), np.clip(p[:, 2], 0, None))
+        att = np.exp(-ATTENUATION_PER_M[None, :] * t[:, None])
+        lit_att = np.exp(-ATTENUATION_PER_M[None, :] * (zl + t)[:, None])
         col[surface] = SURFACE_RGB
-        light = np.exp(-ATTENUATION_PER_M[None, :] * np.clip(p[:, 2:3], 0, None).astype(np.float32))
-        lit = col * np.where(surface[:, None], 1.0, light * 0.9)
+        k = np.where(surface, np.float32(1.0), np.float32(0.9))[:, None]
+        final = col * k * lit_att + WATER_RGB[None, :] * (1.0 - att)
+        hb, wb = self._bg_shape
+        t_full = np.repeat(np.repeat(t.reshape(hb, wb), BG_BLOCK, 0), BG_BLOCK, 1)
+        c_full = np.repeat(np.repeat(final.reshape(hb, wb, 3), BG_BLOCK, 0), BG_BLOCK, 1)
         self._bg_key = key
-        self._bg = (d, t, lit.astype(np.float32))
+        self._bg = (t_full[: self.h, : self.w].reshape(-1), c_full[: self.h, : self.w].reshape(-1, 3))
         return self._bg
+
+    def _candidates(self, o, R, ob):
+        """Flat pixel indices whose rays may meet obstacle ``ob``: the image box of its
+        bounding sphere (all pixels when the camera is inside or close)."""
+        c = np.asarray(ob.center_m, dtype=np.float64)
+        rb = ob.radius_m if ob.shape != "cylinder" else math.hypot(ob.radius_m, ob.half_height_m)
+        cb = R.T @ (c - o)
+        dist = float(np.linalg.norm(cb))
+        if dist <= rb + 0.05 or cb[0] <= rb + 0.05:
+            if cb[0] < -rb:
+                return None  # wholly behind the lens
+            return slice(None)
+        a = math.asin(min(rb / dist, 1.0))
+        th_y = math.atan2(cb[1], cb[0])
+        th_z = math.atan2(cb[2], cb[0])
+        lim = math.pi / 2 - 1e-3
+        u0 = self.cu + self.f * math.tan(max(th_y - a, -lim)) - 2
+        u1 = self.cu + self.f * math.tan(min(th_y + a, lim)) + 2
+        v0 = self.cv + self.f * math.tan(max(th_z - a, -lim)) - 2
+        v1 = self.cv + self.f * math.tan(min(th_z + a, lim)) + 2
+        i0, i1 = max(int(u0), 0), min(int(math.ceil(u1)), self.w)
+        j0, j1 = max(int(v0), 0), min(int(math.ceil(v1)), self.h)
+        if i1 <= i0 or j1 <= j0:
+            return None
+        return (np.arange(j0, j1)[:, None] * self.w + np.arange(i0, i1)[None, :]).ravel()
 
     # ------------------------------------------------------------ obstacles
     @staticmethod
@@ -183,31 +220,35 @@ class Renderer:
 
     # ------------------------------------------------------------ frame
     def render_rgb(self, lens_pos_w, R_wb, obstacles) -> np.ndarray:
-        """(H, W, 3) float32 linear-ish 8-bit levels, before noise and quantisation."""
+        """(H, W, 3) float32 8-bit levels, before noise and quantisation."""
         o = np.asarray(lens_pos_w, dtype=np.float64)
         R = np.asarray(R_wb, dtype=np.float64)
-        d, t_bg, lit_bg = self._background(o, R)
-        t = t_bg
-        col = lit_bg
+        t, col = self._background(o, R)
         copied = False
         for ob in obstacles:
+            cand = self._candidates(o, R, ob)
+            if cand is None:
+                continue
+            idx_all = np.arange(self.w * self.h) if isinstance(cand, slice) else cand
+            d = self.rays_b[idx_all] @ R.T
             to, nrm = self._hits(o, d, ob)
-            near = to < t
+            near = to < t[idx_all]
             if not near.any():
                 continue
             if not copied:
                 t = t.copy()
                 col = col.copy()
                 copied = True
-            idx = np.flatnonzero(near)
-            pts = o + d[idx] * to[idx, None]
-            shade = AMBIENT + DIFFUSE * np.clip(-nrm[idx, 2], 0.0, None)
+            idx = idx_all[near]
+            tn = to[near]
+            pts = o + d[near] * tn[:, None]
+            shade = AMBIENT + DIFFUSE * np.clip(-nrm[near, 2], 0.0, None)
             light = np.exp(-ATTENUATION_PER_M[None, :] * np.clip(pts[:, 2:3], 0, None).astype(np.float32))
-            col[idx] = np.asarray(ob.color_rgb, dtype=np.float32)[None, :] * (shade[:, None] * light).astype(np.float32)
-            t[idx] = to[idx]
-        att = np.exp(-ATTENUATION_PER_M[None, :] * t[:, None].astype(np.float32))
-        out = col * att + WATER_RGB[None, :] * (1.0 - att)
-        return out.reshape(self.h, self.w, 3)
+            c = np.asarray(ob.color_rgb, dtype=np.float32)[None, :] * (shade[:, None] * light).astype(np.float32)
+            att = np.exp(-ATTENUATION_PER_M[None, :] * tn[:, None].astype(np.float32))
+            col[idx] = c * att + WATER_RGB[None, :] * (1.0 - att)
+            t[idx] = tn
+        return col.reshape(self.h, self.w, 3)
 
     def render(self, lens_pos_w, R_wb, obstacles) -> np.ndarray:
         rgb = self.render_rgb(lens_pos_w, R_wb, obstacles)
