@@ -15,7 +15,7 @@ meets the nearest of: the pool's walls, floor and water surface (a box), and the
 
 The obstacle-free background depends only on the camera pose: it is traced on 2 x 2 pixel
 blocks and cached for the last pose, so a still camera pays only for the obstacles' pixels
-(each traced at full resolution inside the image box of its bounding sphere).
+(each traced at full resolution inside the image box of its bounding box's corners).
 """
 
 from __future__ import annotations
@@ -45,6 +45,13 @@ def rot_zyx(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                      [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                      [-sp, cp * sr, cp * cr]])
+
+
+def _rotate(v: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` rotated by R (``v @ R.T``) without BLAS: numpy's BLAS matmul, called from
+    the camera script's thread, was found to cost several milliseconds more per frame than
+    these three multiply-adds (OpenBLAS's worker threads against the GIL hand-over)."""
+    return v[:, 0:1] * R[:, 0][None, :] + v[:, 1:2] * R[:, 1][None, :] + v[:, 2:3] * R[:, 2][None, :]
 
 
 class Renderer:
@@ -95,7 +102,7 @@ class Renderer:
         if key == self._bg_key:
             return self._bg
         self.stats["background_renders"] += 1
-        d = self.rays_bg @ R.T.astype(np.float32)
+        d = _rotate(self.rays_bg, R.astype(np.float32))
         of = o.astype(np.float32)
         lo = np.array([b[0] for b in self.box], dtype=np.float32) - of
         hi = np.array([b[1] for b in self.box], dtype=np.float32) - of
@@ -126,26 +133,25 @@ class Renderer:
         return self._bg
 
     def _candidates(self, o, R, ob):
-        """Flat pixel indices whose rays may meet obstacle ``ob``: the image box of its
-        bounding sphere (all pixels when the camera is inside or close)."""
+        """Flat pixel indices whose rays may meet obstacle ``ob``: the image box of the
+        corners of its axis-aligned bounding box (all pixels when a corner is not in front of
+        the lens; None when the obstacle is wholly behind it)."""
         c = np.asarray(ob.center_m, dtype=np.float64)
-        rb = ob.radius_m if ob.shape != "cylinder" else math.hypot(ob.radius_m, ob.half_height_m)
-        cb = R.T @ (c - o)
-        dist = float(np.linalg.norm(cb))
-        if dist <= rb + 0.05 or cb[0] <= rb + 0.05:
-            if cb[0] < -rb:
-                return None  # wholly behind the lens
+        hz = ob.radius_m if ob.shape == "sphere" else ob.half_height_m
+        if ob.shape == "hemisphere":
+            c = c + np.array([0.0, 0.0, ob.radius_m / 2.0])
+            hz = ob.radius_m / 2.0
+        ext = np.array([ob.radius_m, ob.radius_m, hz])
+        corners = c + ext * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        cb = (corners - o) @ R           # rows: R^T (corner - o)
+        if (cb[:, 0] <= 0.0).all():
+            return None
+        if (cb[:, 0] <= 0.02).any():
             return slice(None)
-        a = math.asin(min(rb / dist, 1.0))
-        th_y = math.atan2(cb[1], cb[0])
-        th_z = math.atan2(cb[2], cb[0])
-        lim = math.pi / 2 - 1e-3
-        u0 = self.cu + self.f * math.tan(max(th_y - a, -lim)) - 2
-        u1 = self.cu + self.f * math.tan(min(th_y + a, lim)) + 2
-        v0 = self.cv + self.f * math.tan(max(th_z - a, -lim)) - 2
-        v1 = self.cv + self.f * math.tan(min(th_z + a, lim)) + 2
-        i0, i1 = max(int(u0), 0), min(int(math.ceil(u1)), self.w)
-        j0, j1 = max(int(v0), 0), min(int(math.ceil(v1)), self.h)
+        u = self.cu + self.f * cb[:, 1] / cb[:, 0]
+        v = self.cv + self.f * cb[:, 2] / cb[:, 0]
+        i0, i1 = max(int(u.min()) - 1, 0), min(int(math.ceil(u.max())) + 1, self.w)
+        j0, j1 = max(int(v.min()) - 1, 0), min(int(math.ceil(v.max())) + 1, self.h)
         if i1 <= i0 or j1 <= j0:
             return None
         return (np.arange(j0, j1)[:, None] * self.w + np.arange(i0, i1)[None, :]).ravel()
@@ -154,7 +160,7 @@ class Renderer:
     @staticmethod
     def _sphere(o, d, c, r):
         oc = c - o
-        b = d @ oc
+        b = d[:, 0] * oc[0] + d[:, 1] * oc[1] + d[:, 2] * oc[2]
         disc = b * b - (oc @ oc - r * r)
         ok = disc > 0
         sq = np.sqrt(np.where(ok, disc, 0.0))
@@ -230,7 +236,7 @@ class Renderer:
             if cand is None:
                 continue
             idx_all = np.arange(self.w * self.h) if isinstance(cand, slice) else cand
-            d = self.rays_b[idx_all] @ R.T
+            d = _rotate(self.rays_b[idx_all], R)
             to, nrm = self._hits(o, d, ob)
             near = to < t[idx_all]
             if not near.any():

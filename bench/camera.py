@@ -1,0 +1,294 @@
+"""Camera figures (issue 8): errors and detection rate against range on the render path,
+per-frame cost, render+emulation speed, and the table the camera model reads.
+
+    python -m bench.camera --out build/bench [--table hil/camera/model_table.json] [--quick]
+
+- Errors vs range: a red sphere (r 0.125 m) crossing the view at 0.1 m/s at each range,
+  main.py under the OpenMV emulation on rendered frames (hil.camera.measure), reports after
+  1 s of tracking: range error (relative), bearing error, velocity error (norm), their bias
+  and 1-sigma; goal at 2 m: range <= 10 %, bearing <= 2 deg, velocity <= 0.03 m/s.
+- Detection rate vs range: the fraction of frames, with the sphere wholly in view, in which
+  find_blobs (main.py's arguments) gives a measurable blob of its class.
+- Cost per frame: find_blobs (emulated, CPython), track + pack under CPython and under
+  MicroPython 1.26 (WebAssembly port), and an estimate for the H7 at 480 MHz.
+- Render + emulation: frames per wall second of CameraRunner (render, main.py) for a still
+  and for a moving robot with three obstacles.
+``--table`` writes the camera model's table (what ``camera = "model"`` draws from).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+RED = (220, 40, 40)
+RANGES = (0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0)
+
+# OpenMV H7 estimate (see h7_estimate): the figures it rests on
+H7_HZ = 480e6
+SENSOR_MAX_FPS = 75.0          # OV7725 at QVGA RGB565 (OpenMV's camera specification)
+FORUM_FIND_BLOBS_MS = 3.0      # find_blobs on an M7 (216 MHz), QQVGA grayscale, one threshold
+FORUM_HZ, FORUM_PIXELS = 216e6, 160 * 120    # (forums.openmv.io, topic 496)
+H7_PER_WASM = (6.0, 15.0)      # assumed: MicroPython on the H7 vs the WebAssembly port on this PC
+
+
+def _scene(range_m, seed_offset=0.0):
+    from hil.camera.scene import Obstacle, Scene
+    # crosses the optical axis at t = 4 s
+    return Scene(robot_start_m=(0.0, 0.0, 0.2), obstacles=(
+        Obstacle("sphere", (range_m, -0.4 + seed_offset, 0.2), 0.125, velocity_mps=(0.0, 0.1, 0.0), color_rgb=RED),))
+
+
+def errors_vs_range(ranges=RANGES, seeds=(1, 2), duration_s=7.0):
+    from hil.camera import measure
+    rows = []
+    for r in ranges:
+        late = []
+        for s in seeds:
+            pairs, _ = measure.run(_scene(r), duration_s, seed=s)
+            first = {}
+            for p in pairs:
+                first.setdefault(p.msg.id, p.t_s)
+            late += [p for p in pairs if p.t_s - first[p.msg.id] >= 1.0 and not p.msg.flags & 2]
+        if not late:
+            rows.append({"range_m": r, "n": 0})
+            continue
+        rel = np.array([p.range_error() / r for p in late])
+        brg = np.array([p.bearing_error_deg() for p in late])
+        vel = np.array([p.velocity_error() for p in late])
+        rows.append({
+            "range_m": r, "n": len(late),
+            "range_bias_rel": float(rel.mean()), "range_sigma_rel": float(rel.std()),
+            "range_rms_rel": float(np.sqrt(np.mean(rel ** 2))),
+            "bearing_bias_deg": float(brg.mean()), "bearing_sigma_deg": float(brg.std()),
+            "bearing_rms_deg": float(np.sqrt(np.mean(brg ** 2))),
+            "velocity_rms_mps": float(np.sqrt(np.mean(vel ** 2))),
+            "dynamic_fraction": float(np.mean([bool(p.msg.flags & 1) for p in late])),
+            "sigma_pos_reported_m": float(np.mean([p.msg.sigma_pos for p in late])),
+            "sigma_vel_reported_mps": float(np.mean([p.msg.sigma_vel for p in late])),
+        })
+    return rows
+
+
+def detection_vs_range(ranges=RANGES, frames=60, seed=3):
+    """Per frame: a blob of the sphere's class, measurable (not truncated), while the sphere
+    is wholly in view; the sphere sweeps the middle of the view."""
+    from hil.camera import replay
+    from hil.camera.runner import SCRIPT_DIR, load_config
+    from hil.openmv.board import Board
+    cfg = load_config(SCRIPT_DIR)
+    geom = Board(lambda t: None).load_module(SCRIPT_DIR, "camgeom").Pinhole(cfg["WIDTH"], cfg["HEIGHT"], cfg["HFOV_DEG"])
+    out = []
+    for r in ranges:
+        doc = replay.record(_scene(r, seed_offset=0.2), frames, seed=seed)
+        seen = 0
+        for _, _, blobs in doc["frames"]:
+            class _B:
+                def __init__(s, v):
+                    s.v = v
+                def x(s): return s.v[0]
+                def y(s): return s.v[1]
+                def w(s): return s.v[2]
+                def h(s): return s.v[3]
+            ok = [b for b in blobs if b[7] == 1 and not geom.truncated(_B(b), cfg["BORDER_PX"])]
+            seen += bool(ok)
+        out.append({"range_m": r, "frames": frames, "detection_rate": seen / frames})
+    return out
+
+
+def cost_per_frame(frames=60):
+    from hil.camera import replay
+    from hil.camera.render import Renderer
+    from hil.camera.runner import SCRIPT_DIR, lens_pose, load_config
+    from hil.camera.scene import Obstacle, Scene
+    from hil.openmv import image
+    cfg = load_config(SCRIPT_DIR)
+    sc = Scene(robot_start_m=(0.0, 0.0, 0.2), obstacles=(
+        Obstacle("sphere", (1.5, -0.3, 0.2), 0.125, velocity_mps=(0, 0.1, 0), color_rgb=RED),
+        Obstacle("cylinder", (2.0, 0.5, 0.5), 0.10, color_rgb=(40, 200, 60)),
+        Obstacle("hemisphere", (1.2, -0.6, 0.3), 0.15, color_rgb=(230, 220, 40))))
+    rend = Renderer(sc, seed=1)
+    o, R = lens_pose(sc.robot_pose(), cfg["LENS_OFFSET_B"])
+    imgs = [image.Image.from_array(rend.render(o, R, sc.obstacle_states(2 + k / 20))) for k in range(frames)]
+    th = [c["lab"] for c in cfg["CLASSES"]]
+    t0 = time.perf_counter()
+    for img in imgs:
+        img._lab = None
+        img.find_blobs(th, x_stride=cfg["X_STRIDE"], y_stride=cfg["Y_STRIDE"], pixels_threshold=cfg["PIXELS_THRESHOLD"],
+                       area_threshold=cfg["AREA_THRESHOLD"], merge=True, margin=cfg["MERGE_MARGIN"],
+                       merge_cb=lambda a, b: a.code() == b.code())
+    fb_ms = (time.perf_counter() - t0) / frames * 1000
+    doc = replay.record(sc, frames, seed=1, robot=lambda t: (0.05 * t, 0, 0.2, 0, 0, math.radians(3) * t))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = replay.write_inputs(doc, Path(tmp) / "in.json")
+        cpy = replay.replay_cpython(path)
+        why = replay.wasm_available()
+        mpy = None if why else replay.replay_micropython(path)
+    res = {"frames": frames, "obstacles": 3,
+           "find_blobs_cpython_emulated_ms": fb_ms,
+           "track_pack_cpython_ms": cpy.cost_us / cpy.frames / 1000,
+           "track_pack_micropython_wasm_ms": None if mpy is None else mpy.cost_us / mpy.frames / 1000,
+           "same_bytes_cpython_micropython": None if mpy is None else cpy.out == mpy.out}
+    res["h7"] = h7_estimate(res["track_pack_micropython_wasm_ms"])
+    return res
+
+
+def h7_estimate(wasm_ms):
+    """Frame rate of main.py on the H7 at 480 MHz, as an estimate (not a measurement).
+    find_blobs: OpenMV's forum figure (3 ms, QQVGA grayscale, one threshold, 216 MHz M7) is
+    ~34 cycles per pixel; QVGA RGB565 with 3 thresholds at x_stride 2 scans half the pixels
+    per threshold, each through the LAB table: 3 x 76800 / 2 x 34 cycles at 480 MHz (the same
+    Cortex-M7 core). Track + pack: the WebAssembly time on this PC times a factor for the
+    H7's MicroPython (assumed 6..15). Capped by the sensor's 75 fps."""
+    cyc_px = FORUM_FIND_BLOBS_MS * 1e-3 * FORUM_HZ / FORUM_PIXELS
+    fb_ms = 3 * (320 * 240 / 2) * cyc_px / H7_HZ * 1000
+    out = {"find_blobs_ms": fb_ms, "cycles_per_pixel": cyc_px}
+    if wasm_ms is not None:
+        lo, hi = (wasm_ms * k for k in H7_PER_WASM)
+        out["track_pack_ms_range"] = [lo, hi]
+        out["fps_range"] = [min(SENSOR_MAX_FPS, 1000 / (fb_ms + hi)), min(SENSOR_MAX_FPS, 1000 / (fb_ms + lo))]
+    return out
+
+
+def render_speed(frames=100):
+    from hil.camera.runner import SCRIPT_DIR, CameraRunner
+    from hil.camera.scene import Obstacle, Scene
+    sc = Scene(robot_start_m=(0.0, 0.0, 0.2), obstacles=(
+        Obstacle("sphere", (1.5, -0.3, 0.2), 0.125, velocity_mps=(0, 0.1, 0), color_rgb=RED),
+        Obstacle("cylinder", (2.0, 0.5, 0.5), 0.10, color_rgb=(40, 200, 60)),
+        Obstacle("hemisphere", (1.2, -0.6, 0.3), 0.15, color_rgb=(230, 220, 40))))
+    res = {}
+    for name, robot in (("still", lambda t: sc.robot_pose()),
+                        ("moving", lambda t: (0.1 * t, 0.0, 0.2, 0.0, 0.0, math.radians(5) * t))):
+        cam = CameraRunner(SCRIPT_DIR, sc, seed=1)
+        try:
+            for k in range(1, 41):  # the 2 s settle, not timed
+                cam.advance(k * 0.05, robot(k * 0.05), sc.obstacle_states(k * 0.05))
+            t0 = time.perf_counter()
+            for k in range(41, 41 + frames):
+                t = k * 0.05
+                cam.advance(t, robot(t), sc.obstacle_states(t))
+                cam.to_autopilot()
+            res[f"{name}_fps"] = frames / (time.perf_counter() - t0)
+        finally:
+            cam.close()
+    return res
+
+
+def model_table(rows, det):
+    ok = [r for r in rows if r.get("n")]
+    rates = {d["range_m"]: d["detection_rate"] for d in det}
+    return {
+        "about": "Camera error statistics measured on the render path by bench/camera.py (a red "
+                 "sphere crossing at 0.1 m/s, reports after 1 s of tracking); read by "
+                 "hil/camera/model.py for camera = \"model\".",
+        "command": "python -m bench.camera --out build/bench --table hil/camera/model_table.json",
+        "ranges_m": [r["range_m"] for r in ok],
+        "p_detect": [rates.get(r["range_m"], 1.0) for r in ok],
+        "range_bias_rel": [r["range_bias_rel"] for r in ok],
+        "range_sigma_rel": [r["range_sigma_rel"] for r in ok],
+        "bearing_sigma_deg": [math.hypot(r["bearing_bias_deg"], r["bearing_sigma_deg"]) for r in ok],
+        "velocity_sigma_mps": [r["velocity_rms_mps"] / math.sqrt(3) for r in ok],
+        "sigma_pos_reported_m": [r["sigma_pos_reported_m"] for r in ok],
+        "sigma_vel_reported_mps": [r["sigma_vel_reported_mps"] for r in ok],
+    }
+
+
+def plot(rows, det, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ok = [r for r in rows if r.get("n")]
+    x = [r["range_m"] for r in ok]
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
+    ax[0, 0].errorbar(x, [100 * r["range_bias_rel"] for r in ok], yerr=[100 * r["range_sigma_rel"] for r in ok], marker="o")
+    ax[0, 0].axhline(10, ls="--", c="r"); ax[0, 0].axhline(-10, ls="--", c="r")
+    ax[0, 0].set_ylabel("range error, % (bias +- 1 sigma)")
+    ax[0, 1].errorbar(x, [r["bearing_bias_deg"] for r in ok], yerr=[r["bearing_sigma_deg"] for r in ok], marker="o")
+    ax[0, 1].axhline(2, ls="--", c="r"); ax[0, 1].axhline(-2, ls="--", c="r")
+    ax[0, 1].set_ylabel("bearing error, deg")
+    ax[1, 0].plot(x, [r["velocity_rms_mps"] for r in ok], marker="o", label="actual (rms)")
+    ax[1, 0].plot(x, [r["sigma_vel_reported_mps"] for r in ok], marker="x", label="reported sigma_vel")
+    ax[1, 0].axhline(0.03, ls="--", c="r")
+    ax[1, 0].set_ylabel("velocity error, m/s"); ax[1, 0].legend()
+    ax[1, 1].plot([d["range_m"] for d in det], [d["detection_rate"] for d in det], marker="o")
+    ax[1, 1].set_ylim(0, 1.05); ax[1, 1].set_ylabel("detection rate")
+    for a in ax.ravel():
+        a.set_xlabel("range, m"); a.grid(True, alpha=0.3)
+    fig.suptitle("SUR IV camera on the render path: sphere r=0.125 m at 0.1 m/s, after 1 s of tracking")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def run(out: Path, table: Path | None = None, quick: bool = False) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    ranges = (0.5, 1.5, 2.5) if quick else RANGES
+    seeds = (1,) if quick else (1, 2)
+    rows = errors_vs_range(ranges, seeds)
+    det = detection_vs_range(ranges, frames=30 if quick else 60)
+    res = {"errors_vs_range": rows, "detection_vs_range": det,
+           "cost": cost_per_frame(30 if quick else 60), "render": render_speed(40 if quick else 100)}
+    at2 = [r for r in rows if r["range_m"] == 2.0 and r.get("n")]
+    if at2:
+        r = at2[0]
+        res["goal_2m"] = {"range_rms_rel": r["range_rms_rel"], "range_ok": r["range_rms_rel"] <= 0.10,
+                          "bearing_rms_deg": r["bearing_rms_deg"], "bearing_ok": r["bearing_rms_deg"] <= 2.0,
+                          "velocity_rms_mps": r["velocity_rms_mps"], "velocity_ok": r["velocity_rms_mps"] <= 0.03}
+    plot(rows, det, out / "camera_errors.png")
+    (out / "camera.json").write_text(json.dumps(res, indent=2))
+    if table is not None:
+        table.write_text(json.dumps(model_table(rows, det), indent=2) + "\n")
+    return res
+
+
+def summary(res: dict) -> str:
+    lines = ["range m   n  range err % (bias, sd)  bearing deg (bias, sd)  vel rms m/s  sigma_vel  dyn  detect"]
+    det = {d["range_m"]: d["detection_rate"] for d in res["detection_vs_range"]}
+    for r in res["errors_vs_range"]:
+        if not r.get("n"):
+            lines.append(f"{r['range_m']:6.2f}  none")
+            continue
+        lines.append(f"{r['range_m']:6.2f} {r['n']:4d}  {100 * r['range_bias_rel']:+6.2f} {100 * r['range_sigma_rel']:5.2f}"
+                     f"            {r['bearing_bias_deg']:+6.2f} {r['bearing_sigma_deg']:5.2f}"
+                     f"            {r['velocity_rms_mps']:.4f}      {r['sigma_vel_reported_mps']:.4f}   {r['dynamic_fraction']:.2f}"
+                     f"  {det.get(r['range_m'], float('nan')):.2f}")
+    g = res.get("goal_2m")
+    if g:
+        lines.append(f"goal at 2 m: range {100 * g['range_rms_rel']:.2f} % (<= 10), bearing {g['bearing_rms_deg']:.2f} deg (<= 2), "
+                     f"velocity {g['velocity_rms_mps']:.4f} m/s (<= 0.03): "
+                     + ("met" if g["range_ok"] and g["bearing_ok"] and g["velocity_ok"] else "NOT met"))
+    c = res["cost"]
+    lines.append(f"per frame ({c['obstacles']} obstacles): find_blobs emulated {c['find_blobs_cpython_emulated_ms']:.2f} ms, "
+                 f"track+pack CPython {c['track_pack_cpython_ms']:.3f} ms, MicroPython wasm "
+                 + (f"{c['track_pack_micropython_wasm_ms']:.3f} ms" if c["track_pack_micropython_wasm_ms"] is not None else "n/a"))
+    h = c["h7"]
+    if "fps_range" in h:
+        lines.append(f"H7 estimate: find_blobs {h['find_blobs_ms']:.1f} ms + track/pack {h['track_pack_ms_range'][0]:.1f}..{h['track_pack_ms_range'][1]:.1f} ms"
+                     f" -> {h['fps_range'][0]:.0f}..{h['fps_range'][1]:.0f} fps (sensor cap {SENSOR_MAX_FPS:.0f})")
+    rs = res["render"]
+    lines.append(f"render + emulation + main.py (QVGA, 3 obstacles): still robot {rs['still_fps']:.0f} fps, moving robot {rs['moving_fps']:.0f} fps")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=REPO / "build" / "bench")
+    ap.add_argument("--table", type=Path, help="write the camera model's table here")
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args(argv)
+    res = run(a.out, a.table, a.quick)
+    print(summary(res))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
