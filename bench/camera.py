@@ -1,7 +1,7 @@
 """Camera figures (issue 8): errors and detection rate against range on the render path,
 per-frame cost, render+emulation speed, and the table the camera model reads.
 
-    python -m bench.camera --out build/bench [--table hil/camera/model_table.json] [--quick]
+    python -m bench.camera --out build/bench/camera [--table hil/camera/model_table.json] [--quick]
 
 - Errors vs range: a red sphere (r 0.125 m) crossing the view at 0.1 m/s at each range,
   main.py under the OpenMV emulation on rendered frames (hil.camera.measure), reports after
@@ -190,7 +190,7 @@ def model_table(rows, det):
         "about": "Camera error statistics measured on the render path by bench/camera.py (a red "
                  "sphere crossing at 0.1 m/s, reports after 1 s of tracking); read by "
                  "hil/camera/model.py for camera = \"model\".",
-        "command": "python -m bench.camera --out build/bench --table hil/camera/model_table.json",
+        "command": "python -m bench.camera --out build/bench/camera --table hil/camera/model_table.json",
         "ranges_m": [r["range_m"] for r in ok],
         "p_detect": [rates.get(r["range_m"], 1.0) for r in ok],
         "range_bias_rel": [r["range_bias_rel"] for r in ok],
@@ -281,7 +281,7 @@ def summary(res: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=REPO / "build" / "bench")
+    ap.add_argument("--out", type=Path, default=REPO / "build" / "bench" / "camera")
     ap.add_argument("--table", type=Path, help="write the camera model's table here")
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args(argv)

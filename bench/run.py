@@ -4,6 +4,7 @@
 
 - firmware: bench.firmware (issue 2: upload time against its floor, sizes, stack, step cycles)
 - planners: `sur bench planners` (issue 3: tour length and time against the LKH optimum)
+- camera: bench.camera (issue 8: errors and detection vs range, per-frame cost, render speed)
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import firmware
+from bench import camera, firmware
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -26,6 +27,9 @@ def main(argv=None) -> int:
     print("== firmware", flush=True)
     print(firmware.summary(firmware.run(a.out)), flush=True)
     print(f"   (written to {a.out / 'firmware.json'})\n", flush=True)
+    print("== camera", flush=True)
+    print(camera.summary(camera.run(a.out / "camera", quick=a.quick)), flush=True)
+    print(f"   (written to {a.out / 'camera'}: camera.json, camera_errors.png)\n", flush=True)
     print("== planners", flush=True)
     cmd = [sys.executable, "-m", "sur", "bench", "planners", "--out", str(a.out / "planners")]
     if a.quick:

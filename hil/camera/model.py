@@ -55,6 +55,7 @@ class _Track:
         self.e_pos = np.zeros(3)   # (range rel, bearing h, bearing v) in sigma units
         self.e_vel = np.zeros(3)
         self.dynamic = False
+        self.last = None
 
 
 class CameraModel:
@@ -140,6 +141,7 @@ class CameraModel:
                     tr.e_vel = self.rng.standard_normal(3)
                 tr.hits += 1
                 tr.seen_s = tf
+                tr.last = o
         by_id = {o.id: o for o in obstacles}
         a_p = math.exp(-self.period / POS_TAU_S)
         a_v = math.exp(-self.period / VEL_TAU_S)
@@ -155,9 +157,7 @@ class CameraModel:
                     continue
             elif tr.hits < cfg["CONFIRM_HITS"]:
                 continue
-            o = by_id.get(oid)
-            if o is None:
-                continue
+            o = by_id.get(oid, tr.last)  # gone from the world: its last seen state
             reports.append(self._report(tr, o, pose, R, lost))
         reports.sort(key=lambda r: (r[-1], r[0]))
         n_live = 0
