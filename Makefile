@@ -27,7 +27,7 @@ $(NPM_STAMP): $(BUILD)/.apt-stamp
 	  @micropython/micropython-webassembly-pyscript@$(MPY_WASM_VERSION)
 	@touch $@
 
-$(BUILD)/.apt-stamp:
+$(BUILD)/.apt-stamp: Makefile
 	@mkdir -p $(BUILD)
 	@missing=""; for p in $(APT_PKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \

@@ -122,3 +122,27 @@ def test_main_sets_up_the_sensor_and_link_and_survives_a_failing_frame():
         assert calls["n"] == 81 and len(sent) > 1000  # frames at 0, 50, ..., 4000 ms
     finally:
         cam.close()
+
+
+def test_every_name_in_the_pyi_stubs_exists_in_the_emulation():
+    import ast
+    import importlib
+    from pathlib import Path
+
+    stubs = Path(__file__).resolve().parent.parent / "hil" / "openmv" / "stubs"
+    classes = {"blob": "Blob"}  # OpenMV's type is image.blob; the emulation's class is Blob
+    checked = 0
+    for pyi in sorted(stubs.glob("*.pyi")):
+        mod = importlib.import_module(f"hil.openmv.{'time' if pyi.stem == 'utime' else pyi.stem}")
+        for node in ast.parse(pyi.read_text()).body:
+            if isinstance(node, (ast.FunctionDef, ast.AnnAssign)):
+                name = node.name if isinstance(node, ast.FunctionDef) else node.target.id
+                assert hasattr(mod, name), f"{pyi.name}: {name} missing from {mod.__name__}"
+                checked += 1
+            elif isinstance(node, ast.ClassDef):
+                cls = getattr(mod, classes.get(node.name, node.name))
+                for item in node.body:
+                    if isinstance(item, ast.FunctionDef):
+                        assert hasattr(cls, item.name), f"{pyi.name}: {node.name}.{item.name} missing"
+                        checked += 1
+    assert checked > 60
