@@ -133,9 +133,8 @@ class Renderer:
         return self._bg
 
     def _candidates(self, o, R, ob):
-        """Flat pixel indices whose rays may meet obstacle ``ob``: the image box of the
-        corners of its axis-aligned bounding box (all pixels when a corner is not in front of
-        the lens; None when the obstacle is wholly behind it)."""
+        """Flat pixel indices whose rays may meet obstacle ``ob``: the image box of its
+        axis-aligned bounding box, clipped at a near plane (None when it is wholly behind)."""
         c = np.asarray(ob.center_m, dtype=np.float64)
         hz = ob.radius_m if ob.shape == "sphere" else ob.half_height_m
         if ob.shape == "hemisphere":
@@ -144,10 +143,23 @@ class Renderer:
         ext = np.array([ob.radius_m, ob.radius_m, hz])
         corners = c + ext * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         cb = (corners - o) @ R           # rows: R^T (corner - o)
-        if (cb[:, 0] <= 0.0).all():
+        near = 0.02
+        if (cb[:, 0] <= near).all():
             return None
-        if (cb[:, 0] <= 0.02).any():
-            return slice(None)
+        if (cb[:, 0] <= near).any():
+            # clip the box's edges at the near plane: the visible part lies in the hull of
+            # the corners in front and the edges' crossings of the plane
+            pts = [cb[i] for i in range(8) if cb[i, 0] > near]
+            for i in range(8):
+                for bit in (1, 2, 4):
+                    j = i ^ bit
+                    if j < i:
+                        continue
+                    a, b = cb[i], cb[j]
+                    if (a[0] > near) != (b[0] > near):
+                        s_ = (near - a[0]) / (b[0] - a[0])
+                        pts.append(a + s_ * (b - a))
+            cb = np.array(pts)
         u = self.cu + self.f * cb[:, 1] / cb[:, 0]
         v = self.cv + self.f * cb[:, 2] / cb[:, 0]
         i0, i1 = max(int(u.min()) - 1, 0), min(int(math.ceil(u.max())) + 1, self.w)

@@ -306,9 +306,10 @@ class Image:
     def find_blobs(self, thresholds, invert=False, roi=None, x_stride=2, y_stride=1,
                    area_threshold=10, pixels_threshold=10, merge=False, margin=0,
                    threshold_cb=None, merge_cb=None, x_hist_bins_max=0, y_hist_bins_max=0):
-        found = imlib.find_blobs(self._channels(), self._px.shape, thresholds, invert=invert,
+        rgb = self._fmt == RGB565
+        found = imlib.find_blobs(None if rgb else self._channels(), self._px.shape, thresholds, invert=invert,
                                  roi=roi, x_stride=x_stride, y_stride=y_stride,
                                  area_threshold=area_threshold, pixels_threshold=pixels_threshold,
                                  merge=merge, margin=margin, threshold_cb=threshold_cb,
-                                 merge_cb=merge_cb, make_blob=Blob)
+                                 merge_cb=merge_cb, make_blob=Blob, rgb565=self._px if rgb else None)
         return [Blob(d) for d in found]

@@ -152,13 +152,33 @@ def _perimeter(comp: np.ndarray) -> int:
     return int(comp.sum() - inner.sum())
 
 
+_LUT_CACHE: dict = {}
+
+
+def match_lut(thresholds: tuple, invert: bool) -> np.ndarray:
+    """(65536,) uint32: bit k set when an RGB565 value passes LAB threshold k (cached); the
+    same test as :func:`threshold_mask` on the LAB table, done once per threshold set."""
+    key = (thresholds, bool(invert))
+    lut = _LUT_CACHE.get(key)
+    if lut is None:
+        lut = np.zeros(65536, dtype=np.uint32)
+        for k, thr in enumerate(thresholds):
+            m = threshold_mask((L_TABLE, A_TABLE, B_TABLE), thr, invert)
+            lut |= m.astype(np.uint32) << np.uint32(k)
+        if len(_LUT_CACHE) > 64:
+            _LUT_CACHE.clear()
+        _LUT_CACHE[key] = lut
+    return lut
+
+
 def find_blobs(channels, shape: tuple[int, int], thresholds, invert=False, roi=None, x_stride=2,
                y_stride=1, area_threshold=10, pixels_threshold=10, merge=False, margin=0,
-               threshold_cb=None, merge_cb=None, make_blob=None):
-    """imlib_find_blobs. ``channels`` is ``(L, A, B)`` (int16 arrays) or a grayscale array.
+               threshold_cb=None, merge_cb=None, make_blob=None, rgb565=None):
+    """imlib_find_blobs. ``channels`` is ``(L, A, B)`` (int16 arrays) or a grayscale array;
+    or give ``rgb565`` (the pixels) and ``channels=None`` to test through :func:`match_lut`.
     ``make_blob(BlobData)`` builds the Python object (for the callbacks and the result)."""
     h_img, w_img = shape
-    grayscale = not isinstance(channels, tuple)
+    grayscale = rgb565 is None and not isinstance(channels, tuple)
     if roi is None:
         rx, ry, rw, rh = 0, 0, w_img, h_img
     else:
@@ -176,8 +196,13 @@ def find_blobs(channels, shape: tuple[int, int], thresholds, invert=False, roi=N
     if not thr_list:
         raise ValueError("thresholds must be a non-empty list of tuples")
 
+    if len(thr_list) > 32:
+        raise ValueError("at most 32 thresholds")
     sl = (slice(ry, ry + rh), slice(rx, rx + rw))
-    if grayscale:
+    bits = None
+    if rgb565 is not None:
+        bits = match_lut(tuple(thr_list), invert)[rgb565[sl]]
+    elif grayscale:
         sub = channels[sl]
     else:
         sub = tuple(c[sl] for c in channels)
@@ -188,7 +213,10 @@ def find_blobs(channels, shape: tuple[int, int], thresholds, invert=False, roi=N
     visited = np.zeros((rh, rw), dtype=bool)
     out = []
     for code, thr in enumerate(thr_list):
-        mask = threshold_mask(sub, thr, invert) & ~visited
+        if bits is not None:
+            mask = ((bits >> np.uint32(code)) & np.uint32(1)).astype(bool) & ~visited
+        else:
+            mask = threshold_mask(sub, thr, invert) & ~visited
         labels, n = ndimage.label(mask, structure=_FOUR)
         if n == 0:
             continue
