@@ -143,3 +143,28 @@ def test_track_kept_through_a_missed_frame_and_dropped_after_its_expiry():
     assert lost[0].time_boot_ms == 4550
     assert max(m.time_boot_ms for _, m in obst) == 4550, "nothing after the loss"
     assert abs(lost[0].x - 1.5) <= 0.05
+
+
+YELLOW = (230, 220, 40)
+
+
+def test_static_hemisphere_and_full_depth_cylinder_vertical_extent():
+    # a hemisphere with its flat face at 0.3 m (dome down to 0.45 m) and a full-depth
+    # cylinder (surface to floor, 1 m): centre and half-height of the vertical extent
+    sc = Scene(robot_start_m=ROBOT, obstacles=(
+        Obstacle("hemisphere", (1.5, -0.3, 0.3), 0.15, color_rgb=YELLOW),
+        Obstacle("cylinder", (2.0, 0.4, 0.5), 0.10, color_rgb=GREEN)))
+    pairs, _ = measure.run(sc, 4.0, seed=8)
+    late = tracked(pairs)
+    hemi = [p for p in late if p.truth_id == 0]
+    cyl = [p for p in late if p.truth_id == 1]
+    assert len(hemi) >= 15 and len(cyl) >= 15
+    for p in hemi:
+        # 5 % of its range: the lit flat face makes the silhouette more than a half disc
+        assert p.position_error() <= 0.05 * 1.5, p.position_error()
+        assert abs(p.msg.half_height - 0.075) <= 1e-6
+        assert abs(p.msg.z - (0.375 - 0.2)) <= 0.03     # centre of [0.3, 0.45] from the robot at 0.2
+    for p in cyl:
+        assert float(np.hypot(*(p.p_b[:2] - p.p_true_b[:2]))) <= 0.06
+        assert abs(p.msg.z - (0.5 - 0.2)) <= 0.05        # top rim at the surface + the configured 0.5
+        assert abs(p.msg.half_height - 0.5) <= 0.05

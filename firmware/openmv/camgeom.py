@@ -13,11 +13,13 @@
 #   centroid's off-axis angle theta) is a spherical cap of half-angle a with
 #   cos a = 1 - Omega / (2 pi); centre distance d = R / sin a, along the centroid's ray.
 # - hemisphere (flat face up): the blob is the lower half of the sphere's disc: Omega doubled,
-#   and the centre (on the flat face) lies at the blob's top row.
+#   and the flat face lies at the blob's top row; the reported centre is that of its vertical
+#   extent, half_height below the face.
 # - vertical cylinder of radius R: the mean width of the blob's rows (pixels / h) spans an
 #   angle 2b around the centroid column; horizontal distance to the axis D = R / sin b; the
-#   vertical position is that of the visible part's centroid, half_height the larger of the
-#   visible half-extent and the configured one.
+#   vertical centre and half-height from its top and bottom rims where they are in the
+#   frame, else from one rim and the configured half-height (a full-depth cylinder: the
+#   lab enters half the pool's depth).
 # The silhouette must be whole: a blob touching the frame border (config.BORDER_PX) is
 # truncated and gives too long a range, so it is not measured (a cylinder only needs its
 # width whole: it may run off the top and bottom of the frame).
@@ -50,9 +52,10 @@ class Pinhole:
             return False
         return blob.y() < border or blob.y() + blob.h() > self.height - border
 
-    def measure(self, blob, cls, bearing_sigma_px, area_sigma_k):
-        """Position (x, y, z) in C of the obstacle centre, 1-sigma (range, lateral), and the
-        half-height, or None when the blob cannot be measured. ``cls`` is a config class."""
+    def measure(self, blob, cls, bearing_sigma_px, area_sigma_k, border=1):
+        """Position (x, y, z) in C of the centre of the obstacle's vertical extent, 1-sigma
+        (range, lateral), and the half-height, or None when the blob cannot be measured.
+        ``cls`` is a config class."""
         shape = cls["shape"]
         R = cls["radius_m"]
         pixels = blob.pixels()
@@ -70,8 +73,7 @@ class Pinhole:
             psi = math.atan((u - self.cu) / self.f)
             x = dh * math.cos(psi)
             y = dh * math.sin(psi)
-            z = x * (v - self.cv) / self.f
-            half = max(cls["half_height_m"], 0.5 * blob.h() * x / self.f)
+            z, half = self._cylinder_z(blob, x, R, cls["half_height_m"], v, border)
             # relative width noise: edge noise on both sides of each row
             rel = area_sigma_k / math.sqrt(pixels) * 1.4
             return (x, y, z, dh * rel + 0.002, dh * bearing_sigma_px / self.f, half)
@@ -89,5 +91,30 @@ class Pinhole:
         sa = math.sqrt(1.0 - ca * ca)
         d = R / sa
         rel = 0.5 * area_sigma_k / math.sqrt(omega_px)
-        return (d * rx / n, d * ry / n, d * rz / n, d * rel + 0.002,
+        z = d * rz / n
+        if top:
+            z += cls["half_height_m"]  # the dome hangs below the flat face
+        return (d * rx / n, d * ry / n, z, d * rel + 0.002,
                 d * bearing_sigma_px / self.f, cls["half_height_m"])
+
+    def _cylinder_z(self, blob, x, R, half_cfg, v, border):
+        """Vertical centre and half-height of a vertical cylinder whose axis is x ahead: from
+        its top and bottom rims where they are in the frame (the rim nearest the camera
+        bounds the silhouette on the side away from the optical axis, the far rim on the
+        other), else from one rim and the configured half-height, else from the visible
+        part."""
+        cv, f = self.cv, self.f
+        top = float(blob.y())
+        bot = float(blob.y() + blob.h())
+        zt = zb = None
+        if blob.y() >= border:
+            zt = ((x - R) if top < cv else (x + R)) * (top - cv) / f
+        if blob.y() + blob.h() <= self.height - border:
+            zb = ((x - R) if bot > cv else (x + R)) * (bot - cv) / f
+        if zt is not None and zb is not None:
+            return 0.5 * (zt + zb), 0.5 * (zb - zt)
+        if zt is not None:
+            return zt + half_cfg, half_cfg
+        if zb is not None:
+            return zb - half_cfg, half_cfg
+        return x * (v - cv) / f, max(half_cfg, 0.5 * blob.h() * x / f)

@@ -34,7 +34,8 @@ BORDER_PX = 1                # a blob this close to the frame edge is truncated
 # pixel goes to the first class that takes it). The defaults are tuned on the renderer's
 # pool (hil/camera/render.py: pale blue tiles, LAB A <= -4 and B <= -3) for SCENARIO.md's
 # colours red [220, 40, 40], green [40, 200, 60], yellow [230, 220, 40] out to 2.5-3 m, where
-# the water has taken most of the red: measure them again in the real pool.
+# the water has taken most of the red: measure them again in the real pool. Yellow and green
+# differ in LAB mostly by B (yellow's lit top reaches A -43 like green): B 44 splits them.
 # lab: (L_min, L_max, A_min, A_max, B_min, B_max), OpenMV's LAB.
 # shape: "sphere", "hemisphere" (flat face up), "cylinder" (vertical axis).
 # radius_m, half_height_m: the physical size the lab measured. Range comes from the blob's
@@ -43,10 +44,10 @@ BORDER_PX = 1                # a blob this close to the frame edge is truncated
 CLASSES = (
     {"name": "red", "lab": (5, 95, 8, 127, -5, 127), "shape": "sphere",
      "radius_m": 0.125, "half_height_m": 0.125, "sigma_radius_m": 0.005},
-    {"name": "green", "lab": (5, 95, -128, -41, 12, 127), "shape": "cylinder",
-     "radius_m": 0.10, "half_height_m": 0.50, "sigma_radius_m": 0.005},
-    {"name": "yellow", "lab": (20, 100, -40, 20, 30, 127), "shape": "hemisphere",
+    {"name": "yellow", "lab": (20, 100, -45, 20, 44, 127), "shape": "hemisphere",
      "radius_m": 0.15, "half_height_m": 0.075, "sigma_radius_m": 0.005},
+    {"name": "green", "lab": (5, 95, -128, -41, 12, 43), "shape": "cylinder",
+     "radius_m": 0.10, "half_height_m": 0.50, "sigma_radius_m": 0.005},
 )
 
 # ---- measurement noise model (1 sigma), used by the tracker

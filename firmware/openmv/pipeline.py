@@ -62,7 +62,8 @@ class Camera:
                 continue  # a merge of two classes: ambiguous
             if self.geom.truncated(b, cfg.BORDER_PX, cfg.CLASSES[ci]["shape"]):
                 continue
-            m = self.geom.measure(b, cfg.CLASSES[ci], cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K)
+            m = self.geom.measure(b, cfg.CLASSES[ci], cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K,
+                                  cfg.BORDER_PX)
             if m is None:
                 continue
             x, y, z, s_rng, s_lat, half = m

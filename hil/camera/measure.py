@@ -56,7 +56,7 @@ def _truth_b(scene, pose, t_s):
     R = rot_zyx(*pose[3:])
     out = []
     for o in scene.obstacle_states(t_s):
-        p = R.T @ (np.asarray(o.center_m) - np.asarray(pose[:3]))
+        p = R.T @ (np.asarray(o.extent_center_m()) - np.asarray(pose[:3]))
         v = R.T @ np.asarray(o.velocity_mps)
         out.append((o, p, v))
     return out

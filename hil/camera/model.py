@@ -172,7 +172,7 @@ class CameraModel:
         cfg = self.cfg
         sl = self.surlink
         lens_w = np.asarray(pose[:3]) + R @ self.lens_b
-        c = R.T @ (np.asarray(o.center_m) - lens_w)   # lens frame, body axes
+        c = R.T @ (np.asarray(o.extent_center_m()) - lens_w)   # lens frame, body axes
         dist = float(np.linalg.norm(c))
         rel = self._interp("range_bias_rel", dist) + self._interp("range_sigma_rel", dist) * tr.e_pos[0]
         sb = math.radians(self._interp("bearing_sigma_deg", dist))

@@ -69,6 +69,13 @@ class ObstacleState:
     color_rgb: tuple[int, int, int]
     velocity_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def extent_center_m(self) -> tuple[float, float, float]:
+        """The centre of the vertical extent (what SUR_OBSTACLE reports with half_height):
+        the centre itself, but for a hemisphere, half_height below its flat face."""
+        if self.shape == "hemisphere":
+            return (self.center_m[0], self.center_m[1], self.center_m[2] + self.half_height_m)
+        return self.center_m
+
 
 @dataclass(frozen=True)
 class Scene:
