@@ -168,3 +168,16 @@ def test_static_hemisphere_and_full_depth_cylinder_vertical_extent():
         assert float(np.hypot(*(p.p_b[:2] - p.p_true_b[:2]))) <= 0.06
         assert abs(p.msg.z - (0.5 - 0.2)) <= 0.05        # top rim at the surface + the configured 0.5
         assert abs(p.msg.half_height - 0.5) <= 0.05
+
+
+def test_frames_between_advance_calls_see_the_world_interpolated():
+    # the simulator steps at 10 Hz, the camera takes 20 frames a second: every other frame
+    # is rendered between two advance() calls, at interpolated obstacle positions
+    sc = Scene(robot_start_m=ROBOT, obstacles=(
+        Obstacle("sphere", (1.5, -0.4, 0.2), 0.125, velocity_mps=(0.0, 0.1, 0.0), color_rgb=RED),))
+    pairs, _ = measure.run(sc, 6.0, seed=9, step_s=0.1)
+    late = tracked(pairs)
+    assert len(late) >= 60
+    assert rms([p.velocity_error() for p in late]) <= 0.01
+    times = sorted({round(p.t_s * 1000) for p in late})
+    assert any(t % 100 == 50 for t in times), "frames between the steps are reported"
