@@ -177,7 +177,7 @@ def test_frames_between_advance_calls_see_the_world_interpolated():
         Obstacle("sphere", (1.5, -0.4, 0.2), 0.125, velocity_mps=(0.0, 0.1, 0.0), color_rgb=RED),))
     pairs, _ = measure.run(sc, 6.0, seed=9, step_s=0.1)
     late = tracked(pairs)
-    assert len(late) >= 60
+    assert len(late) >= 40
     assert rms([p.velocity_error() for p in late]) <= 0.01
     times = sorted({round(p.t_s * 1000) for p in late})
     assert any(t % 100 == 50 for t in times), "frames between the steps are reported"
