@@ -9,7 +9,6 @@ import random
 import numpy as np
 import pytest
 
-from hil.camera import measure
 from hil.camera.runner import SCRIPT_DIR
 from hil.camera.scene import Obstacle, Scene
 from hil.openmv.board import Board

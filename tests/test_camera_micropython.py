@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 from hil.camera import replay
-from hil.camera.runner import REPO, SCRIPT_DIR
+from hil.camera.runner import REPO
 from hil.camera.scene import Obstacle, Scene
 from sur import camera, dialect
 
