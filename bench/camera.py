@@ -132,29 +132,33 @@ def cost_per_frame(frames=60):
         cpy = replay.replay_cpython(path)
         why = replay.wasm_available()
         mpy = None if why else replay.replay_micropython(path)
-    res = {"frames": frames, "obstacles": 3,
+    link_bytes = sum(len(b) for b in cpy.out) / len(cpy.out)
+    res = {"frames": frames, "obstacles": 3, "link_bytes_per_frame": link_bytes,
            "find_blobs_cpython_emulated_ms": fb_ms,
            "track_pack_cpython_ms": cpy.cost_us / cpy.frames / 1000,
            "track_pack_micropython_wasm_ms": None if mpy is None else mpy.cost_us / mpy.frames / 1000,
            "same_bytes_cpython_micropython": None if mpy is None else cpy.out == mpy.out}
-    res["h7"] = h7_estimate(res["track_pack_micropython_wasm_ms"])
+    res["h7"] = h7_estimate(res["track_pack_micropython_wasm_ms"], link_bytes)
     return res
 
 
-def h7_estimate(wasm_ms):
+def h7_estimate(wasm_ms, link_bytes=0.0):
     """Frame rate of main.py on the H7 at 480 MHz, as an estimate (not a measurement).
     find_blobs: OpenMV's forum figure (3 ms, QQVGA grayscale, one threshold, 216 MHz M7) is
     ~34 cycles per pixel; QVGA RGB565 with 3 thresholds at x_stride 2 scans half the pixels
     per threshold, each through the LAB table: 3 x 76800 / 2 x 34 cycles at 480 MHz (the same
     Cortex-M7 core). Track + pack: the WebAssembly time on this PC times a factor for the
-    H7's MicroPython (assumed 6..15). Capped by the sensor's 75 fps."""
+    H7's MicroPython (assumed 6..15). The UART write (blocking, 25000 bytes/s at 250000 8N1)
+    of the frame's bytes. Capped by the sensor's 75 fps."""
     cyc_px = FORUM_FIND_BLOBS_MS * 1e-3 * FORUM_HZ / FORUM_PIXELS
     fb_ms = 3 * (320 * 240 / 2) * cyc_px / H7_HZ * 1000
-    out = {"find_blobs_ms": fb_ms, "cycles_per_pixel": cyc_px}
+    link_ms = link_bytes / 25000.0 * 1000.0
+    out = {"find_blobs_ms": fb_ms, "cycles_per_pixel": cyc_px, "uart_write_ms": link_ms}
     if wasm_ms is not None:
         lo, hi = (wasm_ms * k for k in H7_PER_WASM)
         out["track_pack_ms_range"] = [lo, hi]
-        out["fps_range"] = [min(SENSOR_MAX_FPS, 1000 / (fb_ms + hi)), min(SENSOR_MAX_FPS, 1000 / (fb_ms + lo))]
+        out["fps_range"] = [min(SENSOR_MAX_FPS, 1000 / (fb_ms + hi + link_ms)),
+                            min(SENSOR_MAX_FPS, 1000 / (fb_ms + lo + link_ms))]
     return out
 
 
@@ -273,6 +277,7 @@ def summary(res: dict) -> str:
     h = c["h7"]
     if "fps_range" in h:
         lines.append(f"H7 estimate: find_blobs {h['find_blobs_ms']:.1f} ms + track/pack {h['track_pack_ms_range'][0]:.1f}..{h['track_pack_ms_range'][1]:.1f} ms"
+                     f" + UART write {h['uart_write_ms']:.1f} ms ({c['link_bytes_per_frame']:.0f} B)"
                      f" -> {h['fps_range'][0]:.0f}..{h['fps_range'][1]:.0f} fps (sensor cap {SENSOR_MAX_FPS:.0f})")
     rs = res["render"]
     lines.append(f"render + emulation + main.py (QVGA, 3 obstacles): still robot {rs['still_fps']:.0f} fps, moving robot {rs['moving_fps']:.0f} fps")
