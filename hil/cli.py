@@ -3,9 +3,10 @@
     sur-sim openmv SCRIPT.py [--scenario S.toml] [--frames N] [--seed N]
 
 Commands are a table, name -> (argparse factory, handler, help); add a row to add one (the
-lead adds ``run`` and ``campaign``). Handlers raise :class:`CommandError` (or
-:class:`~hil.camera.scene.SceneError`) for bad input: ``main`` prints ``sur-sim: message``
-and returns 2; any other exception is an internal failure: the message and 1.
+lead adds ``run`` and ``campaign``). Handlers raise :class:`CommandError` for bad input (a
+library's input error is turned into one where it is caught): ``main`` prints
+``sur-sim: message`` and returns 2; a camera script that fails, or any other exception, is a
+failure of the run: the message and 1.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def _openmv_args(p: argparse.ArgumentParser) -> None:
 def _cmd_openmv(args) -> int:
     from hil.camera.render import Renderer
     from hil.camera.runner import load_config
-    from hil.camera.scene import Scene, load_scene
+    from hil.camera.scene import Scene, SceneError, load_scene
     from hil.openmv.board import Board
 
     if not args.script.is_file():
@@ -42,7 +43,10 @@ def _cmd_openmv(args) -> int:
         raise CommandError(f"--frames must be >= 1, not {args.frames}")
     seed = args.seed
     if args.scenario is not None:
-        scene = load_scene(args.scenario)
+        try:
+            scene = load_scene(args.scenario)
+        except SceneError as e:
+            raise CommandError(str(e)) from None
         if seed is None:
             import tomllib
             seed = tomllib.loads(args.scenario.read_text()).get("sim", {}).get("seed", 1)
@@ -91,7 +95,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from hil.camera.scene import SceneError
     from hil.openmv.board import ScriptError
 
     try:
@@ -100,7 +103,7 @@ def main(argv=None) -> int:
         return e.code if isinstance(e.code, int) else 2
     try:
         return int(args.handler(args) or 0)
-    except (CommandError, SceneError) as e:
+    except CommandError as e:
         print(f"{PROG}: {e}", file=sys.stderr)
         return 2
     except ScriptError as e:

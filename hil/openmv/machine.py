@@ -12,5 +12,9 @@ class UART(_pyb.UART):
                          timeout_char=timeout_char)
 
 
+class ResetRequested(BaseException):
+    """``machine.reset()`` in the emulation: the script ends (the board reports it)."""
+
+
 def reset():
-    raise SystemExit("machine.reset()")
+    raise ResetRequested("machine.reset()")
