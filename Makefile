@@ -9,7 +9,11 @@ BUILD    := build
 PORT     ?= /dev/ttyACM0
 
 APT_PKGS := gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev avrdude \
-            python3-venv python3-dev build-essential pkg-config nodejs npm
+            python3-venv python3-dev build-essential pkg-config
+# node and npm (camera tests: MicroPython's WebAssembly port): Debian's nodejs npm, installed
+# when the commands are missing (a node from elsewhere, e.g. NodeSource's, ships its own npm,
+# and Debian's npm package conflicts with it)
+APT_NODE_PKGS := nodejs npm
 SUDO     := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 # ---------------------------------------------------------------- setup
@@ -30,6 +34,9 @@ $(NPM_STAMP): $(BUILD)/.apt-stamp
 $(BUILD)/.apt-stamp: Makefile
 	@mkdir -p $(BUILD)
 	@missing=""; for p in $(APT_PKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then \
+	  for p in $(APT_NODE_PKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	fi; \
 	if [ -n "$$missing" ]; then \
 	  echo "setup: installing Debian packages:$$missing"; \
 	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
