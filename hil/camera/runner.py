@@ -90,7 +90,7 @@ class CameraRunner:
         elif camera_mode == "model":
             from .model import CameraModel
             self.board = None
-            self.model = CameraModel(self.scene, self.cfg, seed=seed)
+            self.model = CameraModel(self.scene, self.cfg, seed=seed, script_dir=self.script_dir)
         else:
             raise ValueError(f"camera_mode must be 'render' or 'model', not {camera_mode!r}")
 
