@@ -1,37 +1,97 @@
-"""`sur-sim`: the simulator's command line (SCENARIO.md).
+"""``sur-sim``: the simulator's command line (SCENARIO.md).
 
     sur-sim run SCENARIO.toml [--backend native|avr] [--out DIR] [--seed N] [--set KEY=VALUE]...
+    sur-sim openmv SCRIPT.py [--scenario S.toml] [--frames N] [--seed N]
 
-Commands are a table (name -> argparse factory, handler); add a row to add one. Handlers
-raise SimError (or ScenarioError) with a message; main() prints `sur-sim: message` to stderr.
-Exit status: 0 simulated to the end, 2 a bad scenario (the message names the key and the
-file; nothing is written), 1 any other failure.
+Commands are a table, name -> (argparse factory, handler, help); add a row to add one.
+Handlers raise ScenarioError or CommandError for bad input: ``main`` prints
+``sur-sim: message`` and returns 2 (nothing is written). A camera script that fails, a
+simulation failure (SimError) or any other exception is a failure of the run: the message
+and 1. 0: simulated to the end.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from hil.scenario import ScenarioError, load
 from hil.sim.run import SimError
 
-__all__ = ["main", "COMMANDS", "SimError"]
+__all__ = ["main", "COMMANDS", "SimError", "CommandError"]
+
+PROG = "sur-sim"
+
+
+class CommandError(Exception):
+    """Bad input the user can fix; the message names the problem (exit status 2)."""
+
+
+# ------------------------------------------------------------------ openmv
+def _openmv_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("script", type=Path, metavar="SCRIPT.py", help="the camera script (e.g. firmware/openmv/main.py)")
+    p.add_argument("--scenario", type=Path, metavar="S.toml",
+                   help="pool, robot start and obstacles (default: an empty pool, robot at the start)")
+    p.add_argument("--frames", type=int, default=100, metavar="N", help="stop after N frames (default 100)")
+    p.add_argument("--seed", type=int, default=None, help="noise seed (default: the scenario's sim.seed, else 1)")
+
+
+def _cmd_openmv(args) -> int:
+    from hil.camera.render import Renderer
+    from hil.camera.runner import load_config
+    from hil.camera.scene import Scene, SceneError, load_scene
+    from hil.openmv.board import Board
+
+    if not args.script.is_file():
+        raise CommandError(f"{args.script}: no such script")
+    if args.frames < 1:
+        raise CommandError(f"--frames must be >= 1, not {args.frames}")
+    seed = args.seed
+    if args.scenario is not None:
+        try:
+            scene = load_scene(args.scenario)
+        except SceneError as e:
+            raise CommandError(str(e)) from None
+        if seed is None:
+            import tomllib
+            seed = tomllib.loads(args.scenario.read_text()).get("sim", {}).get("seed", 1)
+    else:
+        scene = Scene()
+    seed = 1 if seed is None else int(seed)
+    cfg_dir = args.script.parent if (args.script.parent / "config.py").is_file() else None
+    lens = load_config(cfg_dir)["LENS_OFFSET_B"] if cfg_dir else (0.0, 0.0, 0.0)
+    renderer = Renderer(scene, seed=seed)
+    import numpy as np
+    from hil.camera.render import rot_zyx
+    pose = scene.robot_pose()
+    R = rot_zyx(*pose[3:])
+    o = np.asarray(pose[:3]) + R @ np.asarray(lens, dtype=float)
+
+    def frame(t_s):
+        return renderer.render(o, R, scene.obstacle_states(t_s))
+
+    board = Board(frame, fps=scene.camera.fps, max_frames=args.frames,
+                  stdout=lambda text: (sys.stdout.write(text), sys.stdout.flush()))
+    board.start(args.script)
+    try:
+        board.run_to_end()
+    finally:
+        board.close()
+    tx = len(board.uart_tx)
+    print(f"{PROG}: {board.frames} frames, {board.time_us / 1e6:.2f} s simulated, "
+          f"{tx} bytes written to the UART", file=sys.stderr)
+    return 0
 
 
 # ---------------------------------------------------------------------- run
-def _run_parser(sub) -> argparse.ArgumentParser:
-    p = sub.add_parser("run", help="simulate one scenario to its end",
-                       description="Simulate one pool run: the firmware, the pool, the sensors and the host "
-                                   "tool in one simulated clock; write report.json, truth.csv, obstacles.csv, "
-                                   "host.tlog, camera.tlog and track.png into DIR.")
+def _run_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", metavar="SCENARIO.toml")
     p.add_argument("--backend", choices=("native", "avr"), help="override sim.backend")
     p.add_argument("--out", default="build/sim", metavar="DIR", help="output folder (default build/sim)")
     p.add_argument("--seed", type=int, help="override sim.seed")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key by its dotted path; VALUE is TOML (repeatable)")
-    return p
 
 
 def _run(args) -> int:
@@ -61,32 +121,47 @@ def _run(args) -> int:
     return 0
 
 
+# name -> (argparse factory, handler, help)
 COMMANDS = {
-    "run": (_run_parser, _run),
+    "run": (_run_parser, _run, "simulate one pool run to its end: the firmware, the pool, the sensors and the "
+                               "host tool in one simulated clock; report.json, truth.csv, obstacles.csv, "
+                               "host.tlog, camera.tlog and track.png in DIR"),
+    "openmv": (_openmv_args, _cmd_openmv, "run a camera script under the OpenMV emulation on rendered frames"),
 }
 
 
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description="The SUR IV pool simulator.")
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+    for name, (factory, handler, help_) in COMMANDS.items():
+        sp = sub.add_parser(name, help=help_, description=help_)
+        factory(sp)
+        sp.set_defaults(handler=handler)
+    return p
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="sur-sim", description="The SUR IV pool simulator.")
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for factory, handler in COMMANDS.values():
-        factory(sub).set_defaults(handler=handler)
-    args = ap.parse_args(argv)
+    from hil.openmv.board import ScriptError
+
     try:
-        return args.handler(args)
-    except ScenarioError as e:
-        print(f"sur-sim: {e}", file=sys.stderr)
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:
+        return e.code if isinstance(e.code, int) else 2
+    try:
+        return int(args.handler(args) or 0)
+    except (ScenarioError, CommandError) as e:
+        print(f"{PROG}: {e}", file=sys.stderr)
         return 2
-    except SimError as e:
-        print(f"sur-sim: {e}", file=sys.stderr)
+    except (SimError, ScriptError) as e:
+        print(f"{PROG}: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("sur-sim: interrupted", file=sys.stderr)
+        print(f"{PROG}: interrupted", file=sys.stderr)
         return 1
-    except Exception as e:     # a bug or a backend failure (e.g. the AVR core halted): exit 1
+    except Exception as e:  # a bug or a backend failure (e.g. the AVR core halted): exit 1
         import traceback
         traceback.print_exc()
-        print(f"sur-sim: internal error: {type(e).__name__}: {e}", file=sys.stderr)
+        print(f"{PROG}: internal error: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
 
 

@@ -6,6 +6,7 @@
     sur arm | disarm | start --port URL         COMMAND_LONG, waits for the COMMAND_ACK
     sur stop --port URL [--disarm]              hold (MAV_CMD_DO_PAUSE_CONTINUE 0), then disarm
     sur monitor --port URL [--tlog FILE] [--duration S] [--reset]
+    sur camera deploy --drive PATH             (the OpenMV scripts onto the camera's USB drive)
     sur plan ... / sur bench planners ...      (from sur.plan.cli)
 
 URL is anything pyserial's ``serial_for_url`` opens: /dev/ttyUSB0, /dev/pts/N, socket://host:port.
@@ -333,6 +334,27 @@ def _download_parser(p):
                    help="QGC WPL 110 file to write (written only when the whole mission arrived)")
 
 
+def do_camera_deploy(args, session: Session) -> int:
+    from . import camera
+    written = camera.deploy(args.drive)
+    print(f"copied {len(written)} scripts to {args.drive} (compiled with {camera.mpy_cross_version()}); "
+          "reset the camera or power-cycle it to run main.py")
+    return 0
+
+
+def _camera_parser(p):
+    sub = p.add_subparsers(dest="camera_cmd", required=True, metavar="ACTION")
+    d = sub.add_parser("deploy", help="copy firmware/openmv/*.py to the camera's USB drive",
+                       description="check that every script compiles with mpy-cross 1.26, then copy "
+                                   "them to the OpenMV's USB drive (temporary file, then rename)")
+    d.add_argument("--drive", required=True, metavar="PATH",
+                   help="the mounted camera drive, e.g. /media/$USER/OPENMV")
+
+
+def do_camera(args, session: Session) -> int:
+    return do_camera_deploy(args, session)
+
+
 # name -> (handler, argparse factory, help)
 COMMANDS = {
     "upload": (do_upload, _upload_parser, "write a mission file to the robot"),
@@ -343,6 +365,7 @@ COMMANDS = {
     "start": (do_start, _command_parser, "start the stored mission (MAV_CMD_MISSION_START)"),
     "stop": (do_stop, _stop_parser, "hold position and depth (MAV_CMD_DO_PAUSE_CONTINUE 0)"),
     "monitor": (do_monitor, _monitor_parser, "live telemetry view; sends nothing to the robot"),
+    "camera": (do_camera, _camera_parser, "the OpenMV camera's scripts (deploy)"),
 }
 
 
