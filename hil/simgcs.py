@@ -19,10 +19,14 @@ mavlink = dialect.load()
 
 class SimGcs:
     def __init__(self, robot, sysid: int = 255, compid: int = 190, step_s: float = 0.002,
-                 shared_with: "SimGcs | None" = None):
+                 shared_with: "SimGcs | None" = None, imu: bool = False):
         """shared_with: another ground station on the same link (a second client of the same
-        serial line): both see everything the robot sends."""
+        serial line): both see everything the robot sends. imu: the robot lies still and
+        level with its JY901 talking (acceleration, rate and angle packets at 50 Hz on USART2,
+        as hil.sensors.jy901 makes them), so that a mission can start; the depth sensor is
+        the backend's MS5837, always there."""
         self.robot = robot
+        self._imu_next = 0.0 if imu else None
         self._stations = shared_with._stations if shared_with is not None else []
         self._stations.append(self)
         self.tx = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
@@ -43,6 +47,9 @@ class SimGcs:
         self.robot.feed(0, data)
 
     def _pump(self) -> None:
+        if self._imu_next is not None and self.robot.time_s >= self._imu_next:
+            self._imu_next = self.robot.time_s + 0.02
+            self.robot.feed(2, _IMU_AT_REST)
         data = self.robot.take(0)
         self.bytes_down += len(data)
         if data:
@@ -107,6 +114,15 @@ class SimGcs:
             out.append(item_tuple(it))
         self.send(mavlink.MAVLink_mission_ack_message(1, 1, 0, 0))
         return out
+
+
+def _imu_at_rest() -> bytes:
+    from hil.sensors.jy901 import packet
+    one_g = round(1.0 / 16 * 32768)  # the board's Z up reads +1 g at rest
+    return packet(0x51, [0, 0, one_g, 2000]) + packet(0x52, [0, 0, 0, 2000]) + packet(0x53, [0, 0, 0, 0])
+
+
+_IMU_AT_REST = _imu_at_rest()
 
 
 def pool_points(n: int, seed: int) -> list[tuple[float, float, float]]:

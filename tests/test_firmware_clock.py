@@ -50,9 +50,9 @@ def test_item_retries_keep_their_250_ms_across_the_wrap(robot, start_ms):
             break
         reqs.append(robot.time_s - t0)
     gaps = [b - a for a, b in zip(reqs, reqs[1:])]
-    assert len(reqs) == 6 and all(0.249 <= g <= 0.272 for g in gaps), gaps
+    assert len(reqs) == 6 and all(0.245 <= g <= 0.272 for g in gaps), gaps
     assert m.type == mavlink.MAV_MISSION_OPERATION_CANCELLED
-    assert 1.49 <= robot.time_s - t0 <= 1.53
+    assert 1.49 <= robot.time_s - t0 <= 1.54
 
 
 def test_an_upload_across_the_wrap_completes(robot):

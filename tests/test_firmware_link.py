@@ -10,8 +10,11 @@ import pytest
 
 from hil.simgcs import SimGcs, mavlink
 
+# The first eight (the work volume and the guidance basics) with their defaults; the rest are
+# checked for count, type and order.
 PARAMS = {"WV_X_MIN": 0.0, "WV_X_MAX": 3.0, "WV_Y_MIN": 0.0, "WV_Y_MAX": 2.0, "WV_Z_MIN": 0.0,
           "WV_Z_MAX": 0.6, "WP_RADIUS": 0.10, "CRUISE_SPD": 0.15}
+PARAM_COUNT = 46
 
 
 def f32(v):
@@ -42,14 +45,16 @@ def test_param_list_has_every_setting_with_its_default(robot):
     gcs = SimGcs(robot)
     gcs.send(mavlink.MAVLink_param_request_list_message(1, 1))
     got = {}
-    for _ in range(len(PARAMS)):
+    for _ in range(PARAM_COUNT):
         m = gcs.recv("PARAM_VALUE", timeout_s=1.0)
         assert m is not None
         got[m.param_id] = (m.param_value, m.param_type, m.param_count, m.param_index)
-    assert {k: v[0] for k, v in got.items()} == {k: f32(v) for k, v in PARAMS.items()}
+    assert {k: got[k][0] for k in PARAMS} == {k: f32(v) for k, v in PARAMS.items()}
     assert {v[1] for v in got.values()} == {mavlink.MAV_PARAM_TYPE_REAL32}
-    assert {v[2] for v in got.values()} == {len(PARAMS)}
-    assert sorted(v[3] for v in got.values()) == list(range(len(PARAMS)))
+    assert {v[2] for v in got.values()} == {PARAM_COUNT}
+    assert sorted(v[3] for v in got.values()) == list(range(PARAM_COUNT))
+    assert {"YAW_PID_EN", "DEPTH_P", "FS_IMU_MS", "TEL_ATT_HZ", "NAV_K_QUAD"} <= set(got)
+    assert gcs.recv("PARAM_VALUE", timeout_s=0.3) is None  # and no more
 
 
 def test_param_set_answers_persists_and_narrows_the_work_volume(robot):
@@ -57,7 +62,7 @@ def test_param_set_answers_persists_and_narrows_the_work_volume(robot):
     gcs.send(mavlink.MAVLink_param_set_message(1, 1, name16("WV_X_MAX"), 2.0, mavlink.MAV_PARAM_TYPE_REAL32))
     m = gcs.recv("PARAM_VALUE")
     assert (m.param_id, m.param_value) == ("WV_X_MAX", 2.0)
-    gcs.run(0.5)  # the EEPROM programs the record (~50 bytes at 3.4 ms)
+    gcs.run(1.0)  # the EEPROM programs the record (~200 bytes at 3.4 ms)
     robot.reset()
     gcs.run(0.1)
     gcs.send(mavlink.MAVLink_param_request_read_message(1, 1, name16("WV_X_MAX"), -1))
@@ -94,7 +99,8 @@ def command(gcs, cmd, *params):
 
 
 def test_commands_are_acknowledged_with_their_result(robot):
-    gcs = SimGcs(robot)
+    gcs = SimGcs(robot, imu=True)
+    gcs.run(1.0)  # the sensors come up: the IMU talking, the depth sensor's surface pressure
     assert command(gcs, mavlink.MAV_CMD_MISSION_START) == mavlink.MAV_RESULT_DENIED  # not armed, no mission
     assert command(gcs, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0) == mavlink.MAV_RESULT_ACCEPTED
     assert command(gcs, mavlink.MAV_CMD_MISSION_START) == mavlink.MAV_RESULT_DENIED  # no mission

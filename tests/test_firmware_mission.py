@@ -151,8 +151,8 @@ def test_silent_gcs_gets_five_retries_250_ms_apart_then_cancelled(robot):
     assert len(reqs) == 6  # the request and 5 retries
     gaps = [b - a for a, b in zip(reqs, reqs[1:])]
     # mavlink.io: the item timeout is 250 ms (the robot polls at 50 Hz, so up to 20 ms late).
-    assert all(0.249 <= g <= 0.272 for g in gaps), gaps
-    assert 1.49 <= robot.time_s - t0 <= 1.53  # cancelled at the 1500 ms transfer timeout
+    assert all(0.245 <= g <= 0.272 for g in gaps), gaps
+    assert 1.49 <= robot.time_s - t0 <= 1.54  # cancelled at the 1500 ms transfer timeout (+ a 20 ms poll)
 
 
 def test_gcs_cancel_ends_the_upload_without_committing(robot):

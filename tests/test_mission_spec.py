@@ -140,7 +140,8 @@ def _command(gcs, cmd, p1=0.0):
 
 
 def test_narrowing_the_volume_makes_a_start_with_an_item_outside_refused(robot):
-    gcs = SimGcs(robot)
+    gcs = SimGcs(robot, imu=True)
+    gcs.run(1.0)  # the sensors come up
     items = [(0.5, 0.5, 0.1), (2.5, 1.5, 0.3), (1.0, 1.0, 0.2)]
     assert gcs.upload(items) == mavlink.MAV_MISSION_ACCEPTED
     assert _command(gcs, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)[0] == mavlink.MAV_RESULT_ACCEPTED

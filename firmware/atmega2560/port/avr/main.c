@@ -221,11 +221,6 @@ int main(void)
     bool poll = true;
     for (;;) {
         watchdog_feed();
-        if (poll) { /* woken for the loop, not just by a sensor byte or a pulse edge */
-            GPIOR0 = 3;
-            app_poll(&app);
-            GPIOR0 = 4;
-        }
         while (tick_pending) {
             ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { tick_pending--; }
             uint32_t t0 = now_counts();
@@ -243,6 +238,12 @@ int main(void)
                 busy = 0;
                 step_max = 0;
             }
+            GPIOR0 = 3;
+            app_poll(&app);
+            GPIOR0 = 4;
+            poll = false;
+        }
+        if (poll) { /* woken for the loop, not just by a sensor byte or a pulse edge */
             GPIOR0 = 3;
             app_poll(&app);
             GPIOR0 = 4;

@@ -1,0 +1,92 @@
+"""The firmware core's pure modules (JY901 parser, MS5837 arithmetic, PID, mixer) through
+cffi, for unit and property tests: the same objects as the native build (its static library
+build/native/libsurfw.a, the core compiled with the robot's warning flags), called directly.
+
+    units = load()
+    j = units.ffi.new("jy901_t *"); units.lib.jy901_init(j)
+"""
+
+from __future__ import annotations
+
+import importlib.machinery
+import importlib.util
+
+from hil import native_build
+
+CDEF = """
+typedef struct {
+    float accel_mps2[3];
+    float rate_rps[3];
+    float euler_rad[3];
+    float temp_c;
+    uint16_t good, bad;
+    ...;
+} jy901_t;
+void jy901_init(jy901_t *j);
+uint8_t jy901_feed(jy901_t *j, const uint8_t *data, uint8_t n);
+void jy901_setup_cmd(uint8_t i, uint8_t out[5]);
+
+uint8_t ms5837_crc4(const uint16_t prom[8]);
+void ms5837_compensate(const uint16_t prom[8], uint32_t d1, uint32_t d2, int32_t *temp_c100, int32_t *p_mbar10);
+
+typedef struct {
+    float kp, ki, kd, d_hz, i_max, out_max;
+    bool wrap;
+    float integ, d_filt, last_meas;
+    bool primed;
+    ...;
+} pid_loop_t;
+void pid_init(pid_loop_t *p, float kp, float ki, float kd, float d_hz, float i_max, float out_max, bool wrap);
+void pid_reset(pid_loop_t *p);
+float pid_update(pid_loop_t *p, float setpoint, float measurement, float dt_s, int sat);
+float pid_wrap_pi(float x);
+
+typedef struct { float azimuth_rad, r_m, h_m; } mix_unit_t;
+typedef struct {
+    float b[6][8];
+    float t_max_n;
+    float alpha_rad[4];
+    float thrust_n[4];
+    float unit_ft[4], unit_fz[4];
+    uint8_t sat_pos, sat_neg;
+    ...;
+} mix_t;
+int mix_init(mix_t *x, float t_max_n);
+void mix_frame(uint8_t i, mix_unit_t *u);
+void mix_update(mix_t *x, const float wrench[6], uint16_t pulse_us[8]);
+void mix_neutral(mix_t *x, uint16_t pulse_us[8]);
+"""
+
+_mod = None
+
+
+def load():
+    """The cffi module (built into build/native/units when missing or older than the core)."""
+    global _mod
+    if _mod is not None:
+        return _mod
+    native_build.build("plain")  # the core's objects, in libsurfw.a
+    v = native_build.VARIANTS["plain"]
+    lib = v["dir"] / "libsurfw.a"
+    out = v["dir"] / "units"
+    out.mkdir(parents=True, exist_ok=True)
+    name = "_sur_core_units"
+    built = sorted(out.glob(name + "*.so"))
+    if not built or built[0].stat().st_mtime < lib.stat().st_mtime:
+        from cffi import FFI
+        ffi = FFI()
+        ffi.cdef(CDEF)
+        core = native_build.FW / "core"
+        ffi.set_source(name, '#include "jy901.h"\n#include "ms5837.h"\n#include "pid.h"\n#include "mix.h"\n',
+                       include_dirs=[str(native_build.FW), str(core)], extra_objects=[str(lib)],
+                       extra_compile_args=v["cflags"], extra_link_args=v["ldflags"] + ["-lm"])
+        for old in built:
+            old.unlink()
+        ffi.compile(tmpdir=str(out), verbose=False)
+        built = sorted(out.glob(name + "*.so"))
+    loader = importlib.machinery.ExtensionFileLoader(name, str(built[0]))
+    spec = importlib.util.spec_from_file_location(name, str(built[0]), loader=loader)
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    _mod = mod
+    return mod
