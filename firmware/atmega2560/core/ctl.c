@@ -133,7 +133,9 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
                                                    .slow_r_m = par(p, PARAM_GUIDE_SLOW_R),
                                                    .v_min_mps = par(p, PARAM_GUIDE_V_MIN),
                                                    .rot_rate_rps = par(p, PARAM_GUIDE_ROT),
-                                                   .turn_err_rad = par(p, PARAM_GUIDE_TURN)},
+                                                   .turn_err_rad = par(p, PARAM_GUIDE_TURN),
+                                                   .acc_min = par(p, PARAM_GUIDE_ACC_MIN),
+                                                   .sigma_h_m = c->nav.sigma_h_m},
                          c->nav.x, c->nav.y, c->nav.z, c->nav.yaw, dt_s, &finished)) {
             c->reached_seq = c->seq;
             ev |= CTL_EV_REACHED;

@@ -19,6 +19,8 @@ void guide_start(guide_t *g, const guide_item_t *item, float yaw_now)
     g->yaw_rate_ff = 0.0f;
     g->surge_sp = 0.0f;
     g->depth_sp = item->z;
+    g->best_m = 1e9f;
+    g->receding = 0;
 }
 
 bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, float yaw, float dt_s, bool *finished)
@@ -31,7 +33,17 @@ bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, f
     g->t_phase_s += dt_s;
     switch (g->phase) {
     case GUIDE_GOTO: {
-        if (g->dist_m <= g->item.accept_m) {
+        float need = g->item.accept_m - c->sigma_h_m;
+        if (need < c->acc_min * g->item.accept_m) {
+            need = c->acc_min * g->item.accept_m;
+        }
+        if (g->dist_m < g->best_m) {
+            g->best_m = g->dist_m;
+            g->receding = 0;
+        } else if (g->dist_m <= g->item.accept_m && g->receding < 255u) {
+            g->receding++;
+        }
+        if (g->dist_m <= need || g->receding >= GUIDE_PASS_TICKS) {
             g->phase = g->item.turns > 0.0f ? GUIDE_ROTATE : GUIDE_HOLD;
             g->t_phase_s = 0.0f;
             g->yaw_hold = yaw;

@@ -6,7 +6,11 @@
  * Items (mstore.h): MAV_CMD_NAV_WAYPOINT (param1 hold s, param2 acceptance radius m, 0: the
  * WP_RADIUS parameter) and MAV_CMD_NAV_LOITER_TURNS with radius 0 (param1 turns: swim to the
  * point, then turn in place that many times, clockwise seen from above, at GUIDE_ROT_RATE).
- * Reached: the 3D distance from the estimate to the item within the acceptance radius.
+ * Reached: the 3D distance from the estimate to the item within the acceptance radius less
+ * the estimate's horizontal sigma (so that the robot itself, not only its estimate, is in
+ * the circle), but never less than GUIDE_ACC_MIN of the radius; or, inside the radius, when
+ * the distance has grown for GUIDE_PASS_TICKS steps (the closest approach has passed: going
+ * on would only circle the point).
  * Line of sight: heading atan2(dy, dx); surge speed CRUISE_SPD, slowed within GUIDE_SLOW_R of
  * the point (v = CRUISE_SPD * d / GUIDE_SLOW_R, at least GUIDE_V_MIN), full while the
  * heading error is within GUIDE_TURN_ERR and falling to 0 at twice it (the robot turns
@@ -17,6 +21,8 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+
+#define GUIDE_PASS_TICKS 10u
 
 typedef enum {
     GUIDE_GOTO = 0, /* swimming to the item */
@@ -34,6 +40,8 @@ typedef struct {
 
 typedef struct {
     float cruise_mps, slow_r_m, v_min_mps, rot_rate_rps, turn_err_rad;
+    float acc_min;     /* GUIDE_ACC_MIN: the smallest fraction of a radius asked for */
+    float sigma_h_m;   /* the navigation's horizontal sigma now */
 } guide_cfg_t;
 
 typedef struct {
@@ -45,6 +53,8 @@ typedef struct {
     /* setpoints */
     float yaw_sp, surge_sp, depth_sp, yaw_rate_ff;
     float dist_m;        /* 3D distance to the item */
+    float best_m;        /* the closest the estimate came to it */
+    uint8_t receding;    /* steps the distance has grown inside the radius */
 } guide_t;
 
 /* Begins swimming to item (phase GOTO). */

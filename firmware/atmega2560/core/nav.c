@@ -82,8 +82,15 @@ void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float 
     float cth = 1.0f - 0.5f * th * th, cph = 1.0f - 0.5f * ph * ph;
     n->fx_n = cth * f[0] + th * ph * f[1] + th * cph * f[2];
     n->fy_n = cph * f[1] - ph * f[2];
-    n->u += (n->fx_n - nav_drag_n(c, n->u)) * c->inv_m_eff * dt_s;
-    n->v += (n->fy_n - nav_drag_n(c, n->v)) * c->inv_m_eff * dt_s;
+    /* A sphere's drag opposes its velocity through the water, with the quadratic part on the
+     * speed (not per axis); and turning at r, the body-frame velocity trades between surge
+     * and sway while the momentum stays in the water's frame (u' += r v, v' -= r u). */
+    float r = n->rate[2];
+    float k = c->k_lin + c->k_quad * sqrtf(n->u * n->u + n->v * n->v);
+    float du = (n->fx_n - k * n->u) * c->inv_m_eff + r * n->v;
+    float dv = (n->fy_n - k * n->v) * c->inv_m_eff - r * n->u;
+    n->u += du * dt_s;
+    n->v += dv * dt_s;
     float cy = cosf(n->yaw), sy = sinf(n->yaw);
     n->vx = n->u * cy - n->v * sy;
     n->vy = n->u * sy + n->v * cy;

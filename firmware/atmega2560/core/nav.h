@@ -9,10 +9,9 @@
  * depth plus DEPTH_OFS (the sensor sits that far above the centre).
  * Speed: surge u from m_eff du/dt = F_x - (k_l u + k_q u|u|) with the body force F_x the
  * mixer commands, lagged by NAV_TAU_T (the motors' and nozzles' response), and the drag
- * coefficients as parameters (the same law the guidance inverts); sway likewise. The turn's
- * coupling of surge and sway (u' += r v, v' -= r u for a free sphere) is left out: against
- * the pool model it made the estimate worse (the jets' lateral forces while a turn slews
- * the nozzles are not known to the firmware); the guidance turns nearly in place instead. Position: x, y integrate the body velocity rotated by yaw. The water's
+ * coefficients as parameters (the same law the guidance inverts), the quadratic part on the
+ * speed through the water (a sphere's drag opposes the velocity); sway likewise; the turn
+ * rate couples them (u' += r v, v' -= r u: the momentum stays in the water's frame). Position: x, y integrate the body velocity rotated by yaw. The water's
  * current and any unmodelled force are not seen: the horizontal error grows with the path,
  * and the honest figure is sigma_h = NAV_DR_ERR * path + NAV_DR_ERR0 (a parameter the lab
  * fits in the pool; the simulator's campaigns measure it). The vertical sigma is the

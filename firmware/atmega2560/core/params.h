@@ -31,6 +31,7 @@ typedef enum {
     PARAM_GUIDE_V_MIN,  /* slowest approach speed, m/s */
     PARAM_GUIDE_ROT,    /* self-rotation rate, rad/s */
     PARAM_GUIDE_TURN,   /* heading error up to which the robot swims at full speed, rad */
+    PARAM_GUIDE_ACC_MIN, /* reached within radius - nav sigma, but at least this fraction of it */
     /* navigation */
     PARAM_NAV_M_EFF,    /* mass plus added mass in surge, kg */
     PARAM_NAV_K_LIN,    /* linear drag, N/(m/s) */
