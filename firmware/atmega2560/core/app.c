@@ -359,6 +359,58 @@ void app_init(app_t *a)
     a->param_stream = PARAM_COUNT;
 }
 
+bool app_busy(const app_t *a)
+{
+    return a->tick_events || a->telem_due || mission_busy(&a->mission) || a->params.dirty || a->params.w_state != 0
+        || a->param_stream < PARAM_COUNT
+        || a->reset_pending || a->ctl.sense.baro.in_flight || a->ctl.sense.cfg_step != 0 || hal_eeprom_pending() != 0;
+}
+
+static void send_reached(app_t *a, uint16_t seq)
+{
+    mavlink_message_t msg;
+    mavlink_msg_mission_item_reached_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, seq);
+    send(&a->host, &msg);
+}
+
+/* What the control step reported: the next item or the end (in the tick, at once). */
+static void on_events(app_t *a, uint8_t ev)
+{
+    if (ev & CTL_EV_DONE) {
+        uint16_t next = (uint16_t)(a->ctl.seq + 1u);
+        guide_item_t g;
+        if (next < mstore_count(&a->mission.store) && load_item(a, next, &g)) {
+            a->mission.current = next;
+            ctl_next(&a->ctl, &g, next);
+        } else {
+            ctl_set_mode(&a->ctl, SUR_MODE_DONE); /* thrusters neutral: it surfaces */
+        }
+    }
+    a->tick_events |= ev;
+}
+
+/* ... and what the ground station hears of it, from app_poll. */
+static void send_events(app_t *a)
+{
+    uint8_t ev = a->tick_events;
+    a->tick_events = 0;
+    if (ev & CTL_EV_REACHED) {
+        send_reached(a, a->ctl.reached_seq);
+    }
+    if (ev & CTL_EV_DONE) {
+        if (a->ctl.mode == SUR_MODE_DONE) {
+            send_text(a, MAV_SEVERITY_INFO, SUR_FSTR("mission complete"));
+        }
+        send_mission_current(a);
+    }
+    if (ev & CTL_EV_FAULT_IMU) {
+        send_text(a, MAV_SEVERITY_CRITICAL, SUR_FSTR("FAULT: IMU silent, thrusters off"));
+    }
+    if (ev & CTL_EV_FAULT_DEPTH) {
+        send_text(a, MAV_SEVERITY_CRITICAL, SUR_FSTR("FAULT: depth sensor failed, thrusters off"));
+    }
+}
+
 void app_poll(app_t *a)
 {
     uint8_t budget = 8; /* frames per link per wake: keeps one link from starving the other */
@@ -387,44 +439,12 @@ void app_poll(app_t *a)
     if (a->reset_pending && hal_eeprom_pending() == 0) {
         hal_request_reset();
     }
-}
-
-bool app_busy(const app_t *a)
-{
-    return mission_busy(&a->mission) || a->params.dirty || a->params.w_state != 0 || a->param_stream < PARAM_COUNT
-        || a->reset_pending || a->ctl.sense.baro.in_flight || a->ctl.sense.cfg_step != 0 || hal_eeprom_pending() != 0;
-}
-
-static void send_reached(app_t *a, uint16_t seq)
-{
-    mavlink_message_t msg;
-    mavlink_msg_mission_item_reached_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, seq);
-    send(&a->host, &msg);
-}
-
-/* What the control step reported: reached items, the next item, the end, faults. */
-static void on_events(app_t *a, uint8_t ev)
-{
-    if (ev & CTL_EV_REACHED) {
-        send_reached(a, a->ctl.reached_seq);
+    if (a->tick_events) {
+        send_events(a);
     }
-    if (ev & CTL_EV_DONE) {
-        uint16_t next = (uint16_t)(a->ctl.seq + 1u);
-        guide_item_t g;
-        if (next < mstore_count(&a->mission.store) && load_item(a, next, &g)) {
-            a->mission.current = next;
-            ctl_next(&a->ctl, &g, next);
-        } else {
-            ctl_set_mode(&a->ctl, SUR_MODE_DONE); /* thrusters neutral: it surfaces */
-            send_text(a, MAV_SEVERITY_INFO, SUR_FSTR("mission complete"));
-        }
-        send_mission_current(a);
-    }
-    if (ev & CTL_EV_FAULT_IMU) {
-        send_text(a, MAV_SEVERITY_CRITICAL, SUR_FSTR("FAULT: IMU silent, thrusters off"));
-    }
-    if (ev & CTL_EV_FAULT_DEPTH) {
-        send_text(a, MAV_SEVERITY_CRITICAL, SUR_FSTR("FAULT: depth sensor failed, thrusters off"));
+    while (a->telem_due) {
+        a->telem_due--;
+        telem_tick(&a->telem, &a->ctl, &a->params, &a->host, &a->camera, now);
     }
 }
 
@@ -459,5 +479,5 @@ void app_tick(app_t *a)
     } else if (phase == 3) {
         send_mission_current(a);
     }
-    telem_tick(&a->telem, &a->ctl, &a->params, &a->host, &a->camera, now);
+    a->telem_due++;
 }

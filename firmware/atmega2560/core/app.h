@@ -2,8 +2,10 @@
  * app.h - the autopilot: every core module wired together. The port owns one app_t, calls
  * app_init once after reset, app_poll on every wake-up (bytes may have arrived) and
  * app_tick at APP_TICK_HZ from its timer. app is the dispatcher: messages to the mission
- * protocol, the parameters and the commands; the control step (ctl.h) and telemetry
- * (telem.h) on the tick.
+ * protocol, the parameters and the commands. The tick runs the control step (ctl.h) and
+ * its mission logic (the next item, the end, the failsafes); the messages that follow from
+ * it (MISSION_ITEM_REACHED, MISSION_CURRENT, STATUSTEXT) and the telemetry streams (telem.h)
+ * go out from the app_poll right after it, so that the step itself stays short.
  */
 #ifndef SUR_APP_H
 #define SUR_APP_H
@@ -40,6 +42,8 @@ typedef struct {
     uint16_t obstacles;     /* SUR_OBSTACLE reports received */
     ctl_t ctl;              /* sensors, navigation, guidance, control, mixer; the mode */
     telem_t telem;
+    uint8_t tick_events;    /* CTL_EV_* of ticks whose messages app_poll has not sent yet */
+    uint8_t telem_due;      /* ticks whose telemetry app_poll has not sent yet */
 } app_t;
 
 void app_init(app_t *a);

@@ -65,6 +65,7 @@ const SUR_FLASH char *ctl_start_blocker(const ctl_t *c, const params_t *p, uint3
 
 static void reset_loops(ctl_t *c)
 {
+    c->out_depth = c->out_roll = c->out_pitch = 0.0f;
     pid_reset(&c->roll);
     pid_reset(&c->pitch);
     pid_reset(&c->yaw);
@@ -154,9 +155,19 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
         float w[MIX_AXES];
         w[0] = nav_drag_n(&c->nav_cfg, surge_sp) + c->nav_cfg.m_eff_kg * (surge_sp - c->nav.u) * (1.0f / CTL_SPEED_TAU_S);
         w[1] = 0.0f;
-        w[2] = pid_update(&c->depth, depth_sp, c->nav.z, dt_s, sat_of(&c->mix, 2)) + par(p, PARAM_BUOY_FF);
-        w[3] = pid_update(&c->roll, 0.0f, c->nav.roll, dt_s, sat_of(&c->mix, 3));
-        w[4] = pid_update(&c->pitch, 0.0f, c->nav.pitch, dt_s, sat_of(&c->mix, 4));
+        /* Multi-rate: yaw at 50 Hz (the IMU's rate); depth (its sensor gives ~24 Hz), roll
+         * and pitch (passively stable: the centre of gravity hangs 2 cm low) at 25 Hz, depth
+         * and roll on even ticks, pitch on odd ones; a loop's output holds in between. */
+        c->phase ^= 1u;
+        if (c->phase) {
+            c->out_depth = pid_update(&c->depth, depth_sp, c->nav.z, 2.0f * dt_s, sat_of(&c->mix, 2));
+            c->out_roll = pid_update(&c->roll, 0.0f, c->nav.roll, 2.0f * dt_s, sat_of(&c->mix, 3));
+        } else {
+            c->out_pitch = pid_update(&c->pitch, 0.0f, c->nav.pitch, 2.0f * dt_s, sat_of(&c->mix, 4));
+        }
+        w[2] = c->out_depth + par(p, PARAM_BUOY_FF);
+        w[3] = c->out_roll;
+        w[4] = c->out_pitch;
         w[5] = par(p, PARAM_YAW_PID_EN) >= 0.5f ? pid_update(&c->yaw, yaw_sp, c->nav.yaw, dt_s, sat_of(&c->mix, 5)) : 0.0f;
         memcpy(c->wrench, w, sizeof w);
         mix_update(&c->mix, w, c->pulse_us);

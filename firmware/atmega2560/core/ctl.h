@@ -9,7 +9,7 @@
  * Wrench: surge Fx = drag(v_sp) + m_eff (v_sp - u) / CTL_SPEED_TAU_S (feedforward through
  * the navigation's drag law, plus a pull towards the set speed); sway 0; Fz from the depth
  * PID plus BUOY_FF; Mx, My from the roll and pitch PIDs towards level; Mz from the yaw PID
- * (off with YAW_PID_EN 0). Anti-windup: the mixer's saturation flags of each axis.
+ * (off with YAW_PID_EN 0). Yaw runs at 50 Hz, depth, roll and pitch at 25 Hz, staggered. Anti-windup: the mixer's saturation flags of each axis.
  */
 #ifndef SUR_CTL_H
 #define SUR_CTL_H
@@ -38,6 +38,8 @@ typedef struct {
     mix_t mix;
     uint16_t pulse_us[HAL_PWM_COUNT];
     float wrench[MIX_AXES];
+    float out_depth, out_roll, out_pitch; /* the 25 Hz loops' last outputs */
+    uint8_t phase;             /* which 25 Hz loops run this tick */
     uint8_t mode;              /* SUR_MODE */
     uint16_t seq;              /* item being swum */
     uint16_t reached_seq;      /* the last item reached (for MISSION_ITEM_REACHED) */

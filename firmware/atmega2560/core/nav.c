@@ -91,7 +91,8 @@ void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float 
     float dv = (n->fy_n - k * n->v) * c->inv_m_eff - r * n->u;
     n->u += du * dt_s;
     n->v += dv * dt_s;
-    float cy = cosf(n->yaw), sy = sinf(n->yaw);
+    float sy, cy;
+    f_sincos(n->yaw, &sy, &cy);
     n->vx = n->u * cy - n->v * sy;
     n->vy = n->u * sy + n->v * cy;
     n->x += n->vx * dt_s;

@@ -39,8 +39,8 @@ static float clampf(float x, float lim)
 
 float pid_update(pid_loop_t *p, float setpoint, float measurement, float dt_s, int sat)
 {
-    if (!f_isfinite(setpoint) || !f_isfinite(measurement) || !f_isfinite(dt_s) || !(dt_s > 0.0f)
-        || !f_isfinite(p->kp) || !f_isfinite(p->ki) || !f_isfinite(p->kd)) {
+    /* (The gains are finite: the parameters' limits say so; pid_init takes them from there.) */
+    if (!f_isfinite(setpoint) || !f_isfinite(measurement) || !(dt_s > 0.0f) || !f_isfinite(dt_s)) {
         return 0.0f;
     }
     float e = setpoint - measurement;
