@@ -84,6 +84,7 @@ class _Telemetry:
         self.complete_t = None
         self.fault_t = None
         self.step_cycles: list[int] = []
+        self.reset_causes: list[int] = []   # SUR_STATUS.reset_cause, each change
         self.local_pos = None               # (t, (x, y, z) estimate, (x, y, z) truth)
         self.reached: dict[int, float] = {}
         self.texts: list[tuple[float, str]] = []
@@ -93,6 +94,8 @@ class _Telemetry:
         if kind == "SUR_STATUS":
             self.mode = m.mode
             self.step_cycles.append(int(m.step_cycles))
+            if not self.reset_causes or self.reset_causes[-1] != m.reset_cause:
+                self.reset_causes.append(int(m.reset_cause))
             if m.mode == SUR_MODE_DONE and self.complete_t is None:
                 self.complete_t = t
             if m.mode == SUR_MODE_FAULT and self.fault_t is None:
@@ -356,7 +359,7 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         "end_position_error_m": end_err,
         "firmware": {"step_cycles_max": max(steps) if steps else None,
                      "step_cycles_mean": round(float(np.mean(steps)), 1) if steps else None,
-                     "status_messages": len(steps)},
+                     "status_messages": len(steps), "reset_causes": tele.reset_causes},
         "mission_start_t_s": start_t, "mission_complete_t_s": tele.complete_t, "fault_t_s": tele.fault_t,
         "host": host, "faults_injected": world.faults_fired,
         "faults_not_applied": sorted(f for f, need in (("hang_at_s", "inject_hang"), ("depth_fail_at_s", "ms5837"))
