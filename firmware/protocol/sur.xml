@@ -74,5 +74,22 @@
       <field type="uint8_t" name="obstacle_id">Track id of the obstacle the decision is about.</field>
       <field type="uint8_t" name="state" enum="SUR_AVOID_STATE">SUR_AVOID_STATE.</field>
     </message>
+    <message id="43003" name="SUR_TRACK">
+      <description>One entry of the autopilot's obstacle table, in the world frame W (origin at the start, x along the pool, y across, z down), SI units: a camera report (SUR_OBSTACLE) turned into W with the robot's own pose at the frame's time. Sent on the host link for the lab to watch.</description>
+      <field type="uint32_t" name="time_boot_ms" units="ms">Autopilot time of the camera frame the entry comes from.</field>
+      <field type="float" name="x" units="m">Obstacle centre, W x.</field>
+      <field type="float" name="y" units="m">Obstacle centre, W y.</field>
+      <field type="float" name="z" units="m">Obstacle centre, W z (depth).</field>
+      <field type="float" name="vx" units="m/s">Obstacle velocity over the water, W x.</field>
+      <field type="float" name="vy" units="m/s">Obstacle velocity over the water, W y.</field>
+      <field type="float" name="vz" units="m/s">Obstacle velocity over the water, W z.</field>
+      <field type="float" name="radius" units="m">Radius in the horizontal plane.</field>
+      <field type="float" name="half_height" units="m">Half of the vertical extent.</field>
+      <field type="float" name="sigma_pos" units="m">1-sigma position uncertainty (the camera's and the robot's own).</field>
+      <field type="float" name="sigma_vel" units="m/s">1-sigma velocity uncertainty.</field>
+      <field type="uint16_t" name="age_ms" units="ms">Time since the last report of this obstacle.</field>
+      <field type="uint8_t" name="id">The camera's track id.</field>
+      <field type="uint8_t" name="flags" enum="SUR_OBSTACLE_FLAGS" display="bitmask">SUR_OBSTACLE_FLAGS.</field>
+    </message>
   </messages>
 </mavlink>

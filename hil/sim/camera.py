@@ -39,3 +39,44 @@ FACTORIES: dict[str, Callable[[object], CameraRunnerLike]] = {}
 def factory_for(mode: str):
     """The factory registered for a camera mode, None for "off" or an unregistered mode."""
     return None if mode == "off" else FACTORIES.get(mode)
+
+
+class _OpenMvCamera:
+    """The OpenMV camera in the loop (hil.camera.runner.CameraRunner: firmware/openmv/main.py
+    under the OpenMV emulation on rendered frames, or the statistical model), fed the world's
+    pose of the robot; its obstacles come from the same scenario (hil.camera.scene)."""
+
+    def __init__(self, scn, mode: str):
+        import math
+        import tomllib
+
+        from hil.camera.runner import SCRIPT_DIR, CameraRunner
+        from hil.camera.scene import scene_from_dict
+        from hil.scenario import dumps
+
+        self._math = math
+        self.scene = scene_from_dict(tomllib.loads(dumps(scn)), str(scn.path))
+        self.runner = CameraRunner(script_dir=SCRIPT_DIR, scene=self.scene, camera_mode=mode,
+                                   seed=int(scn.sim.seed))
+
+    def from_autopilot(self, data: bytes) -> None:
+        if data:
+            self.runner.from_autopilot(data)
+
+    def advance(self, t_s: float, pose: dict, obstacles: list) -> None:
+        m = self._math
+        (x, y, z), (qw, qx, qy, qz) = pose["p"], pose["q"]
+        roll = m.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
+        pitch = m.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx))))
+        yaw = m.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        self.runner.advance(t_s, (float(x), float(y), float(z), roll, pitch, yaw), self.scene.obstacle_states(t_s))
+
+    def to_autopilot(self) -> bytes:
+        return self.runner.to_autopilot()
+
+    def close(self) -> None:
+        self.runner.close()
+
+
+FACTORIES["render"] = lambda scn: _OpenMvCamera(scn, "render")
+FACTORIES["model"] = lambda scn: _OpenMvCamera(scn, "model")

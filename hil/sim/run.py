@@ -407,8 +407,11 @@ def run_scenario(scn: Scenario, out_dir, backend: str | None = None, camera_fact
         fw = open_backend(kind)
     except Exception as e:      # a missing image or build: the user can act on the message
         raise SimError(f"cannot power on the {kind} backend: {e}") from None
+    camera = None
     try:
         camera = camera_factory(scn) if camera_factory is not None else None
         return run_world(scn, fw, out_dir, camera=camera, progress=progress)
     finally:
+        if camera is not None and callable(getattr(camera, "close", None)):
+            camera.close()
         fw.close()

@@ -355,6 +355,7 @@ void app_init(app_t *a)
     params_init(&a->params, APP_EE_PARAMS);
     mission_init(&a->mission, APP_EE_MISSION);
     ctl_init(&a->ctl, &a->params, hal_millis());
+    obst_init(&a->obst);
     telem_init(&a->telem);
     a->param_stream = PARAM_COUNT;
 }
@@ -411,6 +412,44 @@ static void send_events(app_t *a)
     }
 }
 
+/* The camera's obstacle table: expiry, the camera's silence (a STATUSTEXT, the table
+ * cleared), and every 5th tick one entry as SUR_TRACK on the host link (10 Hz over the
+ * table's entries in turn). */
+static void camera_watch(app_t *a, uint32_t now)
+{
+    obst_expire(&a->obst, now);
+    bool ok = obst_camera_ok(&a->obst, now);
+    if (a->obst.seen && !ok && !a->camera_lost) {
+        a->camera_lost = true;
+        send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("camera silent: obstacle table cleared"));
+        for (uint8_t i = 0; i < OBST_MAX; i++) {
+            a->obst.o[i].used = false;
+        }
+    } else if (ok) {
+        a->camera_lost = false;
+    }
+    if (a->ticks % 5u != 0u) {
+        return;
+    }
+    for (uint8_t k = 0; k < OBST_MAX; k++) {
+        const obst_t *o = &a->obst.o[(uint8_t)((a->track_next + k) % OBST_MAX)];
+        if (!o->used) {
+            continue;
+        }
+        if (!link_can_send(&a->host, MAVLINK_MSG_ID_SUR_TRACK_LEN)) {
+            return;
+        }
+        mavlink_message_t msg;
+        uint32_t age = now - o->t_ms;
+        mavlink_msg_sur_track_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, o->t_ms, o->p[0], o->p[1], o->p[2],
+                                        o->v[0], o->v[1], o->v[2], o->radius_m, o->half_height_m, o->sigma_pos_m,
+                                        o->sigma_vel_mps, (uint16_t)(age > 0xFFFFu ? 0xFFFFu : age), o->id, o->flags);
+        send(&a->host, &msg);
+        a->track_next = (uint8_t)((a->track_next + k + 1u) % OBST_MAX);
+        return;
+    }
+}
+
 void app_poll(app_t *a)
 {
     uint8_t budget = 8; /* frames per link per wake: keeps one link from starving the other */
@@ -420,7 +459,11 @@ void app_poll(app_t *a)
     budget = 8;
     while (budget-- && link_recv(&a->camera, &a->msg)) {
         if (a->msg.msgid == MAVLINK_MSG_ID_SUR_OBSTACLE) {
-            a->obstacles++;
+            mavlink_sur_obstacle_t r;
+            mavlink_msg_sur_obstacle_decode(&a->msg, &r);
+            obst_ingest(&a->obst, &r, &a->ctl.nav, hal_millis());
+        } else if (a->msg.msgid == MAVLINK_MSG_ID_HEARTBEAT) {
+            obst_heard(&a->obst, hal_millis());
         }
     }
     uint32_t now = hal_millis();
@@ -445,6 +488,7 @@ void app_poll(app_t *a)
     while (a->telem_due) {
         a->telem_due--;
         telem_tick(&a->telem, &a->ctl, &a->params, &a->host, &a->camera, now);
+        camera_watch(a, now);
     }
 }
 

@@ -15,6 +15,7 @@
 #include "ctl.h"
 #include "link.h"
 #include "mission.h"
+#include "obst.h"
 #include "params.h"
 #include "telem.h"
 
@@ -39,7 +40,9 @@ typedef struct {
     bool gcs_seen;          /* a ground station's HEARTBEAT came since boot */
     bool host_lost;         /* ... and none for FS_HOST_MS: the host link failsafe acted */
     uint32_t gcs_hb_ms;     /* when the last one came */
-    uint16_t obstacles;     /* SUR_OBSTACLE reports received */
+    obst_table_t obst;      /* the camera's obstacles in W */
+    bool camera_lost;       /* the camera went silent (reported once) */
+    uint8_t track_next;     /* the table entry SUR_TRACK sends next */
     ctl_t ctl;              /* sensors, navigation, guidance, control, mixer; the mode */
     telem_t telem;
     uint8_t tick_events;    /* CTL_EV_* of ticks whose messages app_poll has not sent yet */

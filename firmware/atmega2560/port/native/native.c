@@ -33,7 +33,7 @@ typedef struct {
 
 static uint8_t win[HAL_UART_COUNT][WIRE_LEN], wout[HAL_UART_COUNT][WIRE_LEN];
 static uint8_t win_fe[HAL_UART_COUNT][WIRE_LEN]; /* framing error of the byte at the same place */
-static uint8_t rxb0[128], txb0[256], rxb1[128], txb1[32], rxb2[64], txb2[16]; /* the AVR port's sizes */
+static uint8_t rxb0[128], txb0[256], rxb1[128], txb1[128], rxb2[64], txb2[16]; /* the AVR port's sizes */
 static nuart_t uarts[HAL_UART_COUNT];
 
 static uint8_t eeprom[HAL_EEPROM_SIZE];

@@ -1,0 +1,55 @@
+/*
+ * obst.h - the obstacle table: the camera's SUR_OBSTACLE reports (body frame, at the frame's
+ * time in the autopilot's clock) turned into the world frame W with the robot's own pose at
+ * that time, one entry per camera track, OBST_MAX entries, each dropped OBST_EXPIRE_MS after
+ * its last report (at once when the camera says the track is lost). The camera is silent
+ * when nothing (no HEARTBEAT, no report) came for OBST_SILENT_MS.
+ *
+ * The pose at the frame's time: the present estimate moved back along the robot's velocity
+ * by the report's age (at most OBST_MAX_AGE_MS: an older report is dropped); the attitude
+ * is the present one (it changes little in the camera's 50..100 ms latency). B -> W: the
+ * heading exactly, roll and pitch to first order.
+ */
+#ifndef SUR_OBST_H
+#define SUR_OBST_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "mav.h"
+#include "nav.h"
+
+#define OBST_MAX 4u
+#define OBST_EXPIRE_MS 1000u
+#define OBST_SILENT_MS 2000u
+#define OBST_MAX_AGE_MS 500u
+
+typedef struct {
+    float p[3], v[3];          /* W */
+    float radius_m, half_height_m, sigma_pos_m, sigma_vel_mps;
+    uint32_t t_ms;             /* autopilot time of its frame */
+    uint8_t id, flags;
+    bool used;
+} obst_t;
+
+typedef struct {
+    obst_t o[OBST_MAX];
+    uint32_t last_rx_ms;       /* anything from the camera */
+    bool seen;                 /* the camera has talked since boot */
+    uint16_t reports, dropped; /* reports taken, and dropped (too old, table full) */
+} obst_table_t;
+
+void obst_init(obst_table_t *t);
+
+/* A camera frame arrived (HEARTBEAT or report): the camera is alive. */
+void obst_heard(obst_table_t *t, uint32_t now_ms);
+
+/* One SUR_OBSTACLE report, with the navigation's present state. */
+void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *n, uint32_t now_ms);
+
+/* Drops expired entries. */
+void obst_expire(obst_table_t *t, uint32_t now_ms);
+
+/* True when the camera talked within OBST_SILENT_MS. */
+bool obst_camera_ok(const obst_table_t *t, uint32_t now_ms);
+
+#endif /* SUR_OBST_H */
