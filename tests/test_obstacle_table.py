@@ -1,0 +1,61 @@
+"""The autopilot's obstacle table, seen on the host link (SUR_TRACK), against the truth: the
+camera script on rendered frames, its SUR_OBSTACLE reports over USART1 at 250000 baud, the
+firmware's table in W. Native build and AVR image."""
+
+from __future__ import annotations
+
+import math
+import struct
+from pathlib import Path
+
+import pytest
+
+from hil.scenario import load
+from hil.sim.run import run_scenario
+from sur import dialect
+
+DATA = Path(__file__).resolve().parent / "data"
+TRUTH = {"sphere": (1.5, 0.0, 0.2)}
+
+
+def _tracks(path):
+    mav = dialect.load()
+    p = mav.MAVLink(None)
+    p.robust_parsing = True
+    data, i, out = Path(path).read_bytes(), 0, []
+    while i + 8 <= len(data):
+        t = struct.unpack(">Q", data[i:i + 8])[0] / 1e6
+        i += 8
+        n = data[i + 1] + 12 + (13 if data[i + 2] & 1 else 0)
+        for m in p.parse_buffer(data[i:i + n]) or []:
+            if m.get_type() == "SUR_TRACK":
+                out.append((t, m))
+        i += n
+    return out
+
+
+@pytest.mark.parametrize("backend", [pytest.param("native", marks=pytest.mark.native),
+                                     pytest.param("avr", marks=pytest.mark.avr)])
+def test_the_table_matches_the_truth(tmp_path, backend):
+    rep = run_scenario(load(DATA / "camera_table.toml", [f'sim.backend="{backend}"']), tmp_path)
+    assert rep["tlog_packets"]["camera"] > 50
+    tracks = [(t, m) for t, m in _tracks(tmp_path / "host.tlog") if t >= 6.0]  # settled
+    assert len(tracks) >= 20
+    near = {kind: [] for kind in TRUTH}
+    for _, m in tracks:
+        for kind, (x, y, z) in TRUTH.items():
+            if math.hypot(m.x - x, m.y - y) < 0.5:
+                near[kind].append(m)
+    for kind, (x, y, z) in TRUTH.items():
+        ms = near[kind]
+        assert len(ms) >= 5, kind
+        rng = math.hypot(x, y)
+        speeds = sorted(math.hypot(m.vx, m.vy) for m in ms)
+        for m in ms:
+            assert math.hypot(m.x - x, m.y - y) <= 0.10 * rng, (kind, m.x, m.y)   # 10 % of range
+            assert m.sigma_pos > 0 and m.radius == pytest.approx(0.125, abs=0.02)
+        # static: the median speed small, none large (the floating robot bobs in the surface)
+        assert speeds[len(speeds) // 2] <= 0.04 and speeds[-1] <= 0.10, (kind, speeds)
+        if z is not None:  # depth: biased up by 0.1-0.2 m today (see docs/camera.md, left open)
+            zs = sorted(m.z for m in ms)
+            assert -0.2 <= zs[len(zs) // 2] - z <= 0.05, zs
