@@ -152,9 +152,16 @@ def test_bad_scenario_exits_2_naming_key_and_file_and_writes_nothing(tmp_path, c
     assert rc == 2 and "absent.toml" in capsys.readouterr().err
 
 
-def test_camera_render_without_the_camera_emulation_is_an_internal_failure(tmp_path, capsys):
-    rc = cli.main(["run", str(SCEN / "tour6_4_3.toml"), "--out", str(tmp_path / "o"), "--set", 'sim.camera="render"'])
-    assert rc == 1 and "sim.camera" in capsys.readouterr().err
+@pytest.mark.native
+def test_camera_render_runs_the_camera_script_in_the_loop_and_logs_both_directions(tmp_path):
+    rc = cli.main(["run", str(REPO / "tests" / "data" / "camera_table.toml"), "--out", str(tmp_path),
+                   "--set", "sim.duration_s=5.0"])
+    assert rc == 0
+    msgs = tlog_messages(tmp_path / "camera.tlog")
+    kinds = {(k, s) for _, k, s in msgs}
+    assert ("SUR_OBSTACLE", 1) in kinds and ("HEARTBEAT", 1) in kinds     # the camera's reports
+    assert ("ATTITUDE", 1) in kinds and ("LOCAL_POSITION_NED", 1) in kinds  # the autopilot's pose to it
+    assert sum(1 for _, k, _ in msgs if k == "SUR_OBSTACLE") >= 20
 
 
 # ---------------------------------------------------------------------- bookkeeping (stand-in)
