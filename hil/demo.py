@@ -6,9 +6,11 @@
 3. The real robot image (build/avr/sur.elf) runs in simavr, paced to the wall clock, with
    USART0 on a pty (`python -m hil avr`).
 4. `sur upload` sends the mission through the pty; `sur download` reads it back.
-5. A table of what went up and what came back, the figures, and a report under --out.
-
-Later issues grow this into the full swim with obstacles.
+5. A table of what went up and what came back.
+6. The robot swims that mission: `sur-sim run` with the same AVR image in simavr, the pool
+   model, the sensors and the host tool in one simulated clock; the targets it reached
+   (from the truth, not its own estimate) beside the paper's Table 3 figures, the plots, and
+   a report under --out.
 """
 
 from __future__ import annotations
@@ -116,6 +118,31 @@ def main(argv=None) -> int:
     if speed:
         print(f"  simulator: {speed}")
 
+    print("\n== 5. swim it: sur-sim run, the AVR image in simavr with the pool model (simulated time)")
+    scen = out / "swim.toml"
+    scen.write_text('[sim]\nduration_s = 200.0\nseed = 1\nbackend = "avr"\ncamera = "off"\navoid = "none"\n\n'
+                    '[robot]\nparams = { WP_RADIUS = 0.25, CRUISE_SPD = 0.15 }\n\n'
+                    f'[mission]\nwaypoints = "{mission.name}"\n')
+    swim_out = out / "swim"
+    sw = run([py, "-m", "hil.cli", "run", str(scen), "--out", str(swim_out)], "sur-sim run", timeout=900.0)
+    rep = json.loads((swim_out / "report.json").read_text())
+    print(f"   {sw.stdout.strip()}")
+    print("\n  seq  target   reached   t_s     true miss   acceptance")
+    for i, t in enumerate(rep["targets"]):
+        label = LABELS[plan["order"][i]] if i < len(plan["order"]) else "End"
+        tt = f"{t['t_s']:6.1f}" if t["t_s"] is not None else "     -"
+        print(f"  {t['seq']:3d}  {label:6s}   {'yes' if t['reached'] else 'NO ':3s}    {tt}   {t['miss_m']:7.3f} m   "
+              f"{t['accept_m']:.2f} m")
+    err = rep["end_position_error_m"] or [float("nan")] * 3
+    pct = [abs(e) / 0.54 * 100 for e in err]
+    print(f"\n  {'':28s} {'this run':>12s} {'paper (Table 3)':>16s}")
+    print(f"  {'path length':28s} {rep['path_length_m'] * 100:10.1f} cm {'1215 cm':>16s}   (planned "
+          f"{plan['length_m'] * 100:.2f} cm)")
+    print(f"  {'mission time':28s} {rep['mission_time_s']:11.1f} s {'63.7 s':>16s}")
+    print(f"  {'end error x, y, z (% of 54 cm)':28s} {pct[0]:5.1f} {pct[1]:4.1f} {pct[2]:4.1f}   {'8.5 2.5 6.3':>16s}")
+    print(f"  {'50 Hz step, worst / mean':28s} {rep['firmware']['step_cycles_max']} / "
+          f"{rep['firmware']['step_cycles_mean']:.0f} cycles (of 320000)")
+
     report = out / "report.md"
     lines = ["# SUR IV demo: the paper's 12-target pool mission", "",
              f"Tour ({plan['algo']}, seed {plan['seed']}): {order}", "",
@@ -127,9 +154,19 @@ def main(argv=None) -> int:
              "| seq | target | x_m | y_m | z_m | read back |", "|---|---|---|---|---|---|"]
     lines += [f"| {i} | {label} | {s.x:.4f} | {s.y:.4f} | {s.z:.4f} | {'same' if same else 'DIFFERENT'} |"
               for i, label, s, g, same in rows]
+    lines += ["", "## The swim (sur-sim run, AVR image in simavr, pool model)", "",
+              f"Result: {rep['result']}; path {rep['path_length_m'] * 100:.1f} cm (paper 1215 cm, planned "
+              f"{plan['length_m'] * 100:.2f} cm); mission time {rep['mission_time_s']:.1f} s (paper 63.7 s); end error of "
+              f"the robot's own estimate {pct[0]:.1f} / {pct[1]:.1f} / {pct[2]:.1f} % of 54 cm (paper 8.5 / 2.5 / 6.3 %); "
+              f"50 Hz step worst {rep['firmware']['step_cycles_max']} cycles.", "",
+              "| seq | target | reached | t_s | true miss m | acceptance m |", "|---|---|---|---|---|---|"]
+    lines += [f"| {t['seq']} | {LABELS[plan['order'][i]] if i < len(plan['order']) else 'End'} | "
+              f"{'yes' if t['reached'] else 'no'} | {t['t_s'] if t['t_s'] is not None else '-'} | {t['miss_m']:.3f} | "
+              f"{t['accept_m']:.2f} |" for i, t in enumerate(rep["targets"])]
+    lines += ["", "![track](swim/track.png)"]
     report.write_text("\n".join(lines) + "\n")
     print(f"\n  report: {report.relative_to(REPO) if report.is_relative_to(REPO) else report}")
-    return 0 if ok else 1
+    return 0 if ok and rep["result"] == "complete" else 1
 
 
 if __name__ == "__main__":
