@@ -5,6 +5,8 @@
 - firmware: bench.firmware (issue 2: upload time against its floor, sizes, stack, step cycles)
 - planners: `sur bench planners` (issue 3: tour length and time against the LKH optimum)
 - camera: bench.camera (issue 8: errors and detection vs range, per-frame cost, render speed)
+- swim: bench.swim (issue 7: the 12-target tour on both backends: step cycles, sizes, stack,
+  simulation speed, path, time and errors against the plan and the paper)
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import camera, firmware
+from bench import camera, firmware, swim
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -27,6 +29,9 @@ def main(argv=None) -> int:
     print("== firmware", flush=True)
     print(firmware.summary(firmware.run(a.out)), flush=True)
     print(f"   (written to {a.out / 'firmware.json'})\n", flush=True)
+    print("== swim", flush=True)
+    print(swim.summary(swim.run(a.out / "swim")), flush=True)
+    print(f"   (written to {a.out / 'swim' / 'swim.json'})\n", flush=True)
     print("== camera", flush=True)
     print(camera.summary(camera.run(a.out / "camera", quick=a.quick)), flush=True)
     print(f"   (written to {a.out / 'camera'}: camera.json, camera_errors.png)\n", flush=True)
