@@ -59,3 +59,12 @@ def test_the_table_matches_the_truth(tmp_path, backend):
         if z is not None:  # depth: biased up by 0.1-0.2 m today (see docs/camera.md, left open)
             zs = sorted(m.z for m in ms)
             assert -0.2 <= zs[len(zs) // 2] - z <= 0.05, zs
+
+
+@pytest.mark.native
+def test_camera_silence_is_detected_and_the_table_cleared(tmp_path):
+    rep = run_scenario(load(DATA / "camera_table.toml", ["faults.camera_silent_at_s=6.0"]), tmp_path)
+    t_text = next(t for t, text in rep["statustext"] if "camera silent" in text)
+    assert 6.0 + 2.0 <= t_text <= 6.0 + 2.0 + 0.2  # OBST_SILENT_MS 2000, checked every tick
+    late = [t for t, _ in _tracks(tmp_path / "host.tlog") if t > t_text + 0.1]
+    assert late == []
