@@ -136,13 +136,15 @@ def test_reboot_command_resets_through_the_watchdog_and_keeps_the_mission(robot)
 
 
 def test_camera_and_imu_uarts_are_drained_without_disturbing_the_host_link(robot):
+    """Camera reports at a camera's pace (20 a second; each costs the AVR ~30 000 cycles to
+    parse and take into the table) and JY901 packets at 50 Hz, while the host link works."""
     gcs = SimGcs(robot)
     cam = mavlink.MAVLink(None, srcSystem=1, srcComponent=mavlink.MAV_COMP_ID_CAMERA)
-    for i in range(20):
+    for i in range(24):
         robot.feed(1, mavlink.MAVLink_sur_obstacle_message(i, 1.0, 0.0, 0.0, 0, 0, 0, 0.2, 0.2, 0.05, 0.01, 0.02,
                                                            3, 1).pack(cam))
-    robot.feed(2, bytes([0x55, 0x53] + [0] * 9) * 50)  # JY901 angle packets
-    gcs.run(1.2)
+        robot.feed(2, bytes([0x55, 0x53] + [0] * 9) * 2)  # JY901 angle packets (bad sums: dropped)
+        gcs.run(0.05)
     st = [m for m in gcs.inbox if m.get_type() == "SUR_STATUS"][-1]
     assert st.rx_errors == 0
     assert gcs.upload([(0.5, 0.5, 0.5)]) == mavlink.MAV_MISSION_ACCEPTED

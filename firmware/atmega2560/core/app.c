@@ -452,11 +452,15 @@ static void camera_watch(app_t *a, uint32_t now)
 
 void app_poll(app_t *a)
 {
-    uint8_t budget = 8; /* frames per link per wake: keeps one link from starving the other */
+    /* The sensors first (the IMU's 64-byte ring fills in 17 ms), then a bounded share of
+     * each link: frames per link per wake, bytes per call (link_recv), so that a link at
+     * full line rate starves neither the other link nor the sensors. */
+    sense_poll(&a->ctl.sense, hal_millis(), params_get(&a->params, PARAM_IMU_AUTOCFG) >= 0.5f);
+    uint8_t budget = 8;
     while (budget-- && link_recv(&a->host, &a->msg)) {
         handle_host(a, &a->msg);
     }
-    budget = 8;
+    budget = 2; /* a camera report costs ~30 000 cycles to parse and take in */
     while (budget-- && link_recv(&a->camera, &a->msg)) {
         if (a->msg.msgid == MAVLINK_MSG_ID_SUR_OBSTACLE) {
             mavlink_sur_obstacle_t r;
@@ -467,7 +471,6 @@ void app_poll(app_t *a)
         }
     }
     uint32_t now = hal_millis();
-    sense_poll(&a->ctl.sense, now, params_get(&a->params, PARAM_IMU_AUTOCFG) >= 0.5f);
     mission_poll(&a->mission, &a->host, now);
     if (a->mission.committed) { /* a new mission: the old one's progress means nothing */
         a->mission.committed = false;

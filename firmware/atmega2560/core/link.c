@@ -13,7 +13,8 @@ void link_init(link_t *l, uint8_t chan, uint8_t uart)
 bool link_recv(link_t *l, mavlink_message_t *msg)
 {
     uint8_t c;
-    while (hal_uart_read(l->uart, &c, 1) == 1) {
+    uint8_t budget = LINK_RX_BYTES_PER_CALL;
+    while (budget-- && hal_uart_read(l->uart, &c, 1) == 1) {
         mavlink_status_t st;
         uint8_t r = mavlink_frame_char_buffer(&l->rx, &l->rx_st, c, msg, &st);
         if (r == MAVLINK_FRAMING_OK) {

@@ -18,8 +18,11 @@ typedef struct {
 
 void link_init(link_t *l, uint8_t chan, uint8_t uart);
 
-/* Parses received bytes until one whole frame is in *msg (returns true) or no byte is left
- * (returns false). Call again until it returns false. *msg is scratch unless true. */
+/* Parses received bytes until one whole frame is in *msg (returns true), no byte is left, or
+ * LINK_RX_BYTES_PER_CALL bytes were taken (returns false; the rest waits for the next call:
+ * a link at full line rate cannot hold the loop, parsing costs ~400 cycles a byte). *msg is
+ * scratch unless true. */
+#define LINK_RX_BYTES_PER_CALL 96u
 bool link_recv(link_t *l, mavlink_message_t *msg);
 
 /* Queues the frame of an already packed *msg if the UART has room for all of it; returns

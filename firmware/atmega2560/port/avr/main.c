@@ -207,10 +207,10 @@ int main(void)
 {
     reset_cause_init();
     timer_init();
-    port_uart_init();
     port_pwm_init();
     port_twi_init();
-    app_init(&app);
+    app_init(&app); /* ~10 ms with interrupts off (the mixer's pseudo-inverse, the stores' CRCs) */
+    port_uart_init(); /* so the receivers start after it: no byte is half-taken meanwhile */
     watchdog_arm();
     set_sleep_mode(SLEEP_MODE_IDLE);
     sei();
