@@ -88,9 +88,9 @@ firmware: $(AVR_ELF)
 # ---------------------------------------------------------------- native build (cffi)
 .PHONY: native native-asan
 native: $(SETUP_STAMP) $(MAVGEN_C)
-	$(PY) -m hil.native_build --variant plain
+	$(PY) -m hil.backends.native_build --variant plain
 native-asan: $(SETUP_STAMP) $(MAVGEN_C)
-	$(PY) -m hil.native_build --variant asan
+	$(PY) -m hil.backends.native_build --variant asan
 
 # ---------------------------------------------------------------- planner hot loops (cffi)
 .PHONY: planner
@@ -100,7 +100,7 @@ planner: $(SETUP_STAMP)
 # ---------------------------------------------------------------- simavr runner (cffi)
 .PHONY: avrsim
 avrsim: $(SETUP_STAMP)
-	$(PY) -m hil.avr_build
+	$(PY) -m hil.backends.avr_build
 
 # ---------------------------------------------------------------- tests, demo, bench
 ASAN_LIB = $(shell gcc -print-file-name=libasan.so)

@@ -18,7 +18,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hil.avr import marker_spans
+from hil.backends.avr import marker_spans
 from hil.simgcs import SimGcs, mavlink, pool_points
 
 REPO = Path(__file__).resolve().parent.parent
@@ -88,8 +88,8 @@ def sizes() -> dict:
 
 
 def run(out: Path) -> dict:
-    from hil.avr import AvrSim
-    from hil.native import NativeSim
+    from hil.backends.avr import AvrSim
+    from hil.backends.native import NativeSim
 
     res = {"image": str(ELF.relative_to(REPO))}
     res.update(sizes())

@@ -96,7 +96,7 @@ def _serve(sim, args: argparse.Namespace, eeprom_size: int, run_chunk, interrupt
 
 
 def _cmd_avr(args: argparse.Namespace) -> int:
-    from hil.avr import AvrSim
+    from hil.backends.avr import AvrSim
 
     _check_common(args)
     with AvrSim(args.elf) as sim:
@@ -111,7 +111,7 @@ def _cmd_avr(args: argparse.Namespace) -> int:
 
 
 def _cmd_native(args: argparse.Namespace) -> int:
-    from hil.native import EEPROM_SIZE, NativeSim
+    from hil.backends.native import EEPROM_SIZE, NativeSim
 
     _check_common(args)
     with NativeSim() as sim:
@@ -141,8 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from hil.avr import AvrError
-    from hil.avr_build import BuildError
+    from hil.backends.avr import AvrError
+    from hil.backends.avr_build import BuildError
 
     try:
         return args.handler(args)

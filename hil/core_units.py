@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib.machinery
 import importlib.util
 
-from hil import native_build
+from hil.backends import native_build
 
 CDEF = """
 typedef struct {

@@ -1,7 +1,7 @@
 """A ground station that lives in simulated time, for tests that need exact control of when
 things happen (a reset in the middle of an upload, a burst of garbage between two frames).
 
-It talks to a robot backend (hil.native.NativeSim or hil.avr.AvrSim) through the robot's
+It talks to a robot backend (hil.backends.native.NativeSim or hil.backends.avr.AvrSim) through the robot's
 USART0 bytes: feed() to send, take() to receive, run_seconds() to let simulated time pass.
 It is deliberately independent of sur.mission: the tests of sur go through a pty like a
 person would, this one checks the firmware's side of the protocol message by message.

@@ -15,12 +15,12 @@ os.environ.setdefault("NO_COLOR", "1")
 
 
 def _native():
-    from hil.native import NativeSim
+    from hil.backends.native import NativeSim
     return NativeSim()
 
 
 def _avr():
-    from hil.avr import AvrSim
+    from hil.backends.avr import AvrSim
     if not AVR_ELF.exists():
         raise FileNotFoundError(f"{AVR_ELF} is missing: run `make firmware` (make test does)")
     return AvrSim(AVR_ELF)

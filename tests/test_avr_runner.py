@@ -1,4 +1,4 @@
-"""The simavr runner (hil.avr) on probe firmwares built here with avr-gcc.
+"""The simavr runner (hil.backends.avr) on probe firmwares built here with avr-gcc.
 
 The probes (tests/fixtures/avr_probe*.c) are linked the way SIMAVR.md says:
 the simavr .mmcu section at 0x910000, so the runner gets MCU and clock from the
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from hil.avr import AvrError, AvrHalted, AvrSim
+from hil.backends.avr import AvrError, AvrHalted, AvrSim
 
 pytestmark = pytest.mark.avr
 

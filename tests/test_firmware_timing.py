@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from hil.avr import marker_spans
+from hil.backends.avr import marker_spans
 from hil.simgcs import SimGcs
 
 pytestmark = pytest.mark.avr

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from hil import native_build
+from hil.backends import native_build
 
 CORE = Path(native_build.FW) / "core"
 
@@ -36,7 +36,7 @@ def test_native_build_compiles_every_core_file():
 @pytest.mark.native
 def test_the_requested_variant_is_the_one_running(native_robot):
     """Under `make test`'s sanitizer pass the asan build must be the one loaded (and ASan live)."""
-    from hil import native
+    from hil.backends import native
 
     variant = os.environ.get("SUR_NATIVE_VARIANT", "plain")
     mod = native._modules[variant]

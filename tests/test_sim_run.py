@@ -410,7 +410,7 @@ def test_a_run_shorter_than_the_setup_still_reports_its_targets(tmp_path):
 @pytest.mark.native
 def test_faults_the_backend_cannot_do_yet_are_reported(tmp_path):
     from hil.sim.run import run_scenario
-    from hil.native import NativeSim
+    from hil.backends.native import NativeSim
     scn = load(SCEN / "tour6_4_3.toml", ["sim.duration_s=2.0", "faults.hang_at_s=1.0", "faults.depth_fail_at_s=1.5"])
     rep = run_scenario(scn, tmp_path)
     missing = {m for m in ("inject_hang", "ms5837") if not hasattr(NativeSim, m)}

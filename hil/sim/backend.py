@@ -1,5 +1,5 @@
-"""The firmware backend as the world sees it: one small adaptor over hil.native.NativeSim and
-hil.avr.AvrSim, so that the methods the world needs and a backend does not have yet are easy
+"""The firmware backend as the world sees it: one small adaptor over hil.backends.native.NativeSim and
+hil.backends.avr.AvrSim, so that the methods the world needs and a backend does not have yet are easy
 to see (``missing``) instead of failing deep inside a run.
 
 What the world calls (the lead provides the NEW ones on both backends):
@@ -88,9 +88,9 @@ def open_backend(kind: str, elf: Path | None = None) -> Backend:
     """Power on the firmware: ``native`` (the core through cffi, EEPROM erased) or ``avr``
     (build/avr/sur.elf in simavr)."""
     if kind == "native":
-        from hil.native import NativeSim
+        from hil.backends.native import NativeSim
         return Backend(NativeSim(), "native")
     if kind == "avr":
-        from hil.avr import AvrSim
+        from hil.backends.avr import AvrSim
         return Backend(AvrSim(str(elf or REPO_ROOT / "build" / "avr" / "sur.elf")), "avr")
     raise ValueError(f"unknown backend {kind!r}")

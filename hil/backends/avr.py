@@ -7,7 +7,7 @@
         ...
         out = sim.take(1)               # USART1 -> bytes since the last take
 
-The run loop is C (hil/avr_shim.c, built by hil.avr_build); every method here
+The run loop is C (hil/backends/avr_shim.c, built by hil.backends.avr_build); every method here
 is safe to call from another thread while a background run is going.
 """
 
@@ -21,7 +21,7 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from hil import avr_build
+from hil.backends import avr_build
 from hil.link.uart_line import UartLine
 
 __all__ = ["AvrSim", "AvrError", "AvrHalted", "Symbol", "marker_spans"]

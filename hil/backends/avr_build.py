@@ -1,6 +1,6 @@
-"""Build the simavr runner shim (hil/avr_shim.c) as a cffi API-mode extension.
+"""Build the simavr runner shim (hil/backends/avr_shim.c) as a cffi API-mode extension.
 
-`python -m hil.avr_build` compiles it against -lsimavr -lelf into build/avrsim/
+`python -m hil.backends.avr_build` compiles it against -lsimavr -lelf into build/avrsim/
 under the repository root. `load()` returns the compiled module, building it
 first when it is missing or older than its sources.
 """
@@ -13,11 +13,12 @@ import importlib.util
 import sys
 from pathlib import Path
 
-HIL_DIR = Path(__file__).resolve().parent
+SHIM_DIR = Path(__file__).resolve().parent
+HIL_DIR = SHIM_DIR.parent
 REPO_ROOT = HIL_DIR.parent
 BUILD_DIR = REPO_ROOT / "build" / "avrsim"
 MODULE_NAME = "_sur_avrsim"
-SOURCES = [HIL_DIR / "avr_shim.c", HIL_DIR / "avr_shim.h", HIL_DIR / "parts" / "ms5837_slave.c", HIL_DIR / "parts" / "ms5837_slave.h", Path(__file__)]
+SOURCES = [SHIM_DIR / "avr_shim.c", SHIM_DIR / "avr_shim.h", HIL_DIR / "parts" / "ms5837_slave.c", HIL_DIR / "parts" / "ms5837_slave.h", Path(__file__)]
 
 
 class BuildError(RuntimeError):
@@ -34,12 +35,12 @@ def _ffibuilder():
     import cffi
 
     ffi = cffi.FFI()
-    ffi.cdef(_cdef_from_header(HIL_DIR / "avr_shim.h"))
+    ffi.cdef(_cdef_from_header(SHIM_DIR / "avr_shim.h"))
     ffi.set_source(
         MODULE_NAME,
         '#include "avr_shim.h"',
-        sources=[str(HIL_DIR / "avr_shim.c"), str(HIL_DIR / "parts" / "ms5837_slave.c")],
-        include_dirs=[str(HIL_DIR)],
+        sources=[str(SHIM_DIR / "avr_shim.c"), str(HIL_DIR / "parts" / "ms5837_slave.c")],
+        include_dirs=[str(SHIM_DIR), str(HIL_DIR)],
         libraries=["simavr", "elf", "pthread"],
         extra_compile_args=["-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror",
                             "-Wno-unused-parameter", "-Wno-unused-function"],
@@ -96,7 +97,7 @@ def load():
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hil.avr_build", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m hil.backends.avr_build", description=__doc__.splitlines()[0])
     ap.add_argument("--force", action="store_true", help="rebuild even when up to date")
     args = ap.parse_args(argv)
     try:

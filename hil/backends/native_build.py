@@ -1,7 +1,7 @@
 """Build the native firmware (portable core + native port) as a cffi extension.
 
-    python -m hil.native_build --variant plain   # build/native/_sur_native*.so
-    python -m hil.native_build --variant asan    # build/native-asan/, ASan + UBSan
+    python -m hil.backends.native_build --variant plain   # build/native/_sur_native*.so
+    python -m hil.backends.native_build --variant asan    # build/native-asan/, ASan + UBSan
 
 The core's C files are the very ones avr-gcc builds for the robot; they are compiled with
 the same warning flags (-Werror) into a static library, which the cffi wrapper links. The
@@ -16,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FW = ROOT / "firmware" / "atmega2560"
 GEN = ROOT / "build" / "gen"
 NATIVE_H = FW / "port" / "native" / "native.h"

@@ -6,7 +6,7 @@
     ...                             # talk to `port` with pyserial / sur / pymavlink
     sim.stop()
 
-The same surface as hil.avr.AvrSim (feed/take/run_seconds/start/stop/reset/eeprom_*), so a
+The same surface as hil.backends.avr.AvrSim (feed/take/run_seconds/start/stop/reset/eeprom_*), so a
 test can drive either the native build or the real AVR image. The native port keeps its
 state in static C variables (it is the hardware): one NativeSim per process at a time.
 Every method is safe to call from another thread while a background run is going.
@@ -23,7 +23,7 @@ import threading
 import time
 import tty
 
-from hil import native_build
+from hil.backends import native_build
 from hil.link.uart_line import UartLine
 
 __all__ = ["NativeSim", "NativeError", "load_module"]
