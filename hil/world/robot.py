@@ -207,6 +207,9 @@ class RobotModel:
         self.p = params
         self.env = env
         self.r_i, self.t_i = thruster_geometry(params)
+        # r x t and r x z per unit, once: the torque is then linear in the units' two parts
+        self._rxt = np.cross(self.r_i, self.t_i)
+        self._rxz = np.cross(self.r_i, np.array([0.0, 0.0, 1.0]))
         self.m_eff = params.mass_kg + params.added_mass_kg
         self.inertia = np.asarray(params.inertia_kgm2, dtype=float)
         self.inertia_t = tuple(float(i) for i in params.inertia_kgm2)
@@ -242,9 +245,10 @@ class RobotModel:
 
     def thrust_wrench(self, nozzle_rad, thrust_n) -> tuple[np.ndarray, np.ndarray]:
         """(force B, torque B about the centre) of the four units."""
-        c, sn = np.cos(nozzle_rad), np.sin(nozzle_rad)
-        f = thrust_n[:, None] * (c[:, None] * self.t_i + sn[:, None] * np.array([0.0, 0.0, 1.0]))
-        m = np.cross(self.r_i, f).sum(axis=0)
+        ft, fz = thrust_n * np.cos(nozzle_rad), thrust_n * np.sin(nozzle_rad)
+        f = ft[:, None] * self.t_i
+        f[:, 2] += fz
+        m = ft @ self._rxt + fz @ self._rxz
         if self.p.jet_reaction_torque_nm_per_n:      # about each jet's axis (zero by default)
             m = m + self.p.jet_reaction_torque_nm_per_n * f.sum(axis=0)
         return f.sum(axis=0), m
