@@ -97,6 +97,19 @@ class SimGcs:
                 return m.type
             self.send(item_int(m.seq, items[m.seq]))
 
+    def silent_upload(self, count: int, timeout_s: float = 3.0):
+        """Announces count items and never sends one: (the times of the robot's requests
+        after the MISSION_COUNT, in s, and its final MISSION_ACK)."""
+        self.send(mavlink.MAVLink_mission_count_message(1, 1, count, 0))
+        t0 = self.robot.time_s
+        reqs = []
+        while True:
+            m = self.recv(("MISSION_REQUEST_INT", "MISSION_ACK"), timeout_s)
+            assert m is not None, "robot went silent during upload"
+            if m.get_type() == "MISSION_ACK":
+                return reqs, m, self.robot.time_s - t0
+            reqs.append(self.robot.time_s - t0)
+
     def download(self, timeout_s: float = 2.0) -> list[tuple]:
         """The stored mission as [(seq, frame, command, p1, p2, p3, p4, x, y, z, autocontinue)]."""
         self.drain()

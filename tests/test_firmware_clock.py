@@ -40,19 +40,11 @@ def test_item_retries_keep_their_250_ms_across_the_wrap(robot, start_ms):
     gcs.run(0.1)
     robot.set_millis(start_ms)
     gcs.drain()
-    gcs.send(mavlink.MAVLink_mission_count_message(1, 1, 2, 0))
-    t0 = robot.time_s
-    reqs = []
-    while True:
-        m = gcs.recv(("MISSION_REQUEST_INT", "MISSION_ACK"), timeout_s=3.0)
-        assert m is not None
-        if m.get_type() == "MISSION_ACK":
-            break
-        reqs.append(robot.time_s - t0)
+    reqs, ack, t_end = gcs.silent_upload(2)
     gaps = [b - a for a, b in zip(reqs, reqs[1:])]
     assert len(reqs) == 6 and all(0.245 <= g <= 0.272 for g in gaps), gaps
-    assert m.type == mavlink.MAV_MISSION_OPERATION_CANCELLED
-    assert 1.49 <= robot.time_s - t0 <= 1.54
+    assert ack.type == mavlink.MAV_MISSION_OPERATION_CANCELLED
+    assert 1.49 <= t_end <= 1.54
 
 
 def test_an_upload_across_the_wrap_completes(robot):

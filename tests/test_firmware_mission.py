@@ -138,21 +138,13 @@ def test_clear_all_empties_the_mission(robot):
 
 def test_silent_gcs_gets_five_retries_250_ms_apart_then_cancelled(robot):
     gcs = SimGcs(robot)
-    gcs.send(mavlink.MAVLink_mission_count_message(1, 1, 3, 0))
-    t0 = robot.time_s
-    reqs = []
-    while True:
-        m = gcs.recv(("MISSION_REQUEST_INT", "MISSION_ACK"), timeout_s=3.0)
-        assert m is not None
-        if m.get_type() == "MISSION_ACK":
-            break
-        reqs.append(robot.time_s - t0)
-    assert m.type == mavlink.MAV_MISSION_OPERATION_CANCELLED
+    reqs, ack, t_end = gcs.silent_upload(3)
+    assert ack.type == mavlink.MAV_MISSION_OPERATION_CANCELLED
     assert len(reqs) == 6  # the request and 5 retries
     gaps = [b - a for a, b in zip(reqs, reqs[1:])]
     # mavlink.io: the item timeout is 250 ms (the robot polls at 50 Hz, so up to 20 ms late).
     assert all(0.245 <= g <= 0.272 for g in gaps), gaps
-    assert 1.49 <= robot.time_s - t0 <= 1.54  # cancelled at the 1500 ms transfer timeout (+ a 20 ms poll)
+    assert 1.49 <= t_end <= 1.54  # cancelled at the 1500 ms transfer timeout (+ a 20 ms poll)
 
 
 def test_gcs_cancel_ends_the_upload_without_committing(robot):
