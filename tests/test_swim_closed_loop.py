@@ -50,10 +50,10 @@ def test_twelve_target_tour_against_the_plan(tmp_path, backend):
     rep = _run(tmp_path, "tour12_4_3.toml", backend)
     assert rep["result"] == "complete"
     inner, final = rep["targets"][:-1], rep["targets"][-1]
-    # Measured (native / avr): worst intermediate miss 0.217 / 0.254 m; return 0.159 / 0.219 m.
-    assert sum(t["miss_m"] <= t["accept_m"] for t in inner) >= len(inner) - 1
-    assert max(t["miss_m"] for t in inner) <= 1.1 * 0.25
-    assert final["miss_m"] <= 0.25  # the issue asks 0.10: dead reckoning's error over 9 m (see docs)
+    # Measured (native / avr): worst intermediate miss 0.180 / 0.212 m; return 0.111 / 0.113 m.
+    for t in inner:
+        assert t["reached"] and t["miss_m"] <= t["accept_m"], t
+    assert final["miss_m"] <= 0.15  # the issue asks 0.10: dead reckoning's error over 9 m (docs)
     assert rep["path_length_m"] <= 1.10 * 9.5297
     assert rep["mission_time_s"] <= 1.25 * 9.5297 / 0.15
     # the robot's own estimate at the end, against the truth

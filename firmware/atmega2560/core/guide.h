@@ -8,9 +8,9 @@
  * point, then turn in place that many times, clockwise seen from above, at GUIDE_ROT_RATE).
  * Reached: the 3D distance from the estimate to the item within the acceptance radius less
  * the estimate's horizontal sigma (so that the robot itself, not only its estimate, is in
- * the circle), but never less than GUIDE_ACC_MIN of the radius; or, inside the radius, when
- * the distance has grown for GUIDE_PASS_TICKS steps (the closest approach has passed: going
- * on would only circle the point).
+ * the circle), but never less than GUIDE_ACC_MIN of the radius; or, halfway between that
+ * and the radius, when the distance has grown for GUIDE_PASS_TICKS steps (the closest
+ * approach has passed: going on would only circle the point).
  * Line of sight: heading atan2(dy, dx); surge speed CRUISE_SPD, slowed within GUIDE_SLOW_R of
  * the point (v = CRUISE_SPD * d / GUIDE_SLOW_R, at least GUIDE_V_MIN), full while the
  * heading error is within GUIDE_TURN_ERR and falling to 0 at twice it (the robot turns
