@@ -9,7 +9,7 @@ BUILD    := build
 PORT     ?= /dev/ttyACM0
 
 APT_PKGS := gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev avrdude \
-            python3-venv python3-dev build-essential pkg-config
+            python3-venv python3-dev build-essential pkg-config clang-14 libclang-rt-14-dev
 SUDO     := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 # ---------------------------------------------------------------- setup
@@ -18,7 +18,7 @@ SETUP_STAMP := $(VENV)/.setup-stamp
 .PHONY: setup
 setup: $(SETUP_STAMP)
 
-$(BUILD)/.apt-stamp:
+$(BUILD)/.apt-stamp: Makefile
 	@mkdir -p $(BUILD)
 	@missing=""; for p in $(APT_PKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
@@ -106,6 +106,13 @@ demo: setup firmware avrsim planner
 bench: setup firmware native avrsim planner
 	$(PY) -m bench.run --out $(BUILD)/bench
 
+# Coverage-guided fuzzing of the native core (libFuzzer + ASan + UBSan, clang): each harness
+# in tests/fuzz/ for FUZZ_S seconds; report in build/fuzz/report.txt.
+FUZZ_S ?= 60
+.PHONY: fuzz
+fuzz: setup mavlink native
+	$(PY) -m hil.fuzz_campaign --seconds $(FUZZ_S) --out $(BUILD)/fuzz
+
 .PHONY: flash
 flash: firmware
 	avrdude -c wiring -p atmega2560 -P $(PORT) -b 115200 -D -U flash:w:$(AVR_DIR)/sur.hex:i
@@ -118,4 +125,4 @@ clean:
 help:
 	@echo "make demo    plan, upload and swim the paper's pool mission in the simulator"
 	@echo "make test    every test (sets itself up on a fresh Debian 12 machine)"
-	@echo "make setup | firmware | native | planner | bench | flash PORT=/dev/ttyACM0 | clean"
+	@echo "make setup | firmware | native | planner | bench | fuzz FUZZ_S=60 | flash PORT=/dev/ttyACM0 | clean"

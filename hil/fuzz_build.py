@@ -1,0 +1,93 @@
+"""Build the libFuzzer harnesses of the native core (tests/fuzz/fuzz_<name>.c).
+
+    python -m hil.fuzz_build [--harness host camera imu]   # build/fuzz/bin/fuzz_<name>
+
+Each harness is the core's C files + the native port + the harness, compiled together by
+Debian's clang with ``-fsanitize=fuzzer,address,undefined`` and the warning flags of the
+native build (hil.native_build.STRICT, -Werror), against the generated MAVLink headers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from hil import native_build
+
+ROOT = native_build.ROOT
+FW = native_build.FW
+GEN = native_build.GEN
+FUZZ_SRC = ROOT / "tests" / "fuzz"
+OUT = ROOT / "build" / "fuzz"
+BIN = OUT / "bin"
+
+#: harness name -> the UART it feeds. The MS5837 (TWI) harness waits for the TWI HAL.
+HARNESSES = {"host": 0, "camera": 1, "imu": 2}
+CLANGS = ("clang-14", "clang")
+SAN = ["-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer"]
+
+
+class FuzzBuildError(RuntimeError):
+    """The harnesses cannot be built (no clang, compile error)."""
+
+
+def clang() -> str:
+    for name in CLANGS:
+        path = shutil.which(name)
+        if path:
+            return path
+    raise FuzzBuildError("clang not found: install clang-14 and libclang-rt-14-dev (make setup does)")
+
+
+def strict_flags() -> list[str]:
+    """The native build's warning flags, without -fPIC (an executable)."""
+    return [f for f in native_build.STRICT if f != "-fPIC"]
+
+
+def binary(name: str) -> Path:
+    return BIN / f"fuzz_{name}"
+
+
+def _inputs(name: str) -> list[Path]:
+    return native_build.sources() + native_build.headers() + [FUZZ_SRC / f"fuzz_{name}.c",
+                                                              FUZZ_SRC / "fuzz_drive.h", Path(__file__)]
+
+
+def build(name: str, force: bool = False) -> Path:
+    """Builds harness ``name`` when anything it depends on changed; returns the binary."""
+    if name not in HARNESSES:
+        raise FuzzBuildError(f"no harness {name!r} (have: {', '.join(HARNESSES)})")
+    native_build.ensure_mavlink()
+    out = binary(name)
+    if not force and out.exists() and out.stat().st_mtime >= max(p.stat().st_mtime for p in _inputs(name)):
+        return out
+    BIN.mkdir(parents=True, exist_ok=True)
+    incs = [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}",
+            "-isystem", str(GEN / "c"), "-isystem", str(GEN / "c" / "sur")]
+    srcs = [str(p) for p in native_build.sources()] + [str(FUZZ_SRC / f"fuzz_{name}.c")]
+    cmd = [clang(), *strict_flags(), "-O1", "-g", *SAN, *incs, *srcs, "-o", str(out), "-lm"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise FuzzBuildError(f"building {out.name} failed:\n{' '.join(cmd)}\n{res.stderr}")
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--harness", nargs="*", default=list(HARNESSES), choices=list(HARNESSES))
+    ap.add_argument("--force", action="store_true")
+    a = ap.parse_args(argv)
+    try:
+        for name in a.harness:
+            print(f"fuzz harness {name}: {build(name, a.force)}")
+    except FuzzBuildError as e:
+        print(f"fuzz_build: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,180 @@
+"""Replay a libFuzzer input of tests/fuzz/ through the plain native build (cffi), byte for
+byte as tests/fuzz/fuzz_drive.h drives the core, and encode real traffic as such inputs.
+
+    replay(uart, data)                  # power on, feed, run; raises nothing on success
+    encode_raw([(t_s, bytes), ...])     # RAW-mode input from timed sends
+    encode_framed([(t_s, bytes), ...])  # FRAMED-mode input (MAVLink 2 frames, sel/len/payload)
+
+Keep this module and fuzz_drive.h in step: the regression tests replay committed crash
+inputs through it, so a fixed crash stays fixed in the build the robot's tests use.
+"""
+
+from __future__ import annotations
+
+import struct
+
+from hil.native import NativeSim
+
+STEPS_US = (0, 100, 1000, 5000, 20000, 100000, 300000, 1000000)
+CHUNKS = (1, 2, 4, 8, 16, 32, 64, 255)
+#: mav.c's receive table in fuzz_drive.h's order (ids), the last one again
+MSGIDS = (0, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 76, None, 73)
+SYSIDS = (255, 1, 0, 42)
+TAIL_US = 2_000_000
+
+
+def _msgids(mav) -> tuple:
+    return tuple(mav.MAVLINK_MSG_ID_SUR_OBSTACLE if m is None else m for m in MSGIDS)
+
+
+class Replayer:
+    """One native robot that inputs are replayed on (power-on before each)."""
+
+    def __init__(self, sim: NativeSim | None = None):
+        self.sim = sim or NativeSim()
+        self._lib, self._ffi = self.sim._lib, self.sim._ffi
+        from sur import dialect
+        self.mav = dialect.load()
+        self.ids = _msgids(self.mav)
+        self._sink = self._ffi.new("uint8_t[]", 4096)
+        self.sent = bytearray()  # what the robot sent on the fed UART during the last replay
+
+    def _drain(self, uart: int) -> None:
+        for u in range(3):
+            while True:
+                n = self._lib.native_take(u, self._sink, 4096)
+                if u == uart:
+                    self.sent += bytes(self._ffi.buffer(self._sink, n))
+                if n < 4096:
+                    break
+
+    def _run(self, uart: int, us: int) -> None:
+        while us:
+            n = min(us, 100000)
+            self._lib.native_run_us(n)
+            self._drain(uart)
+            us -= n
+
+    def _feed(self, uart: int, data: bytes) -> None:
+        while data:
+            k = self._lib.native_feed(uart, data, len(data))
+            data = data[k:]
+            if data:
+                self._run(uart, 10000)
+
+    def _frame(self, msgid: int, sysid: int, compid: int, seq: int, payload: bytes, bad_crc: bool) -> bytes:
+        from pymavlink.generator.mavcrc import x25crc
+        head = bytes([0xFD, len(payload), 0, 0, seq, sysid, compid]) + struct.pack("<I", msgid)[:3]
+        crc = x25crc(head[1:] + payload)
+        cls = self.mav.mavlink_map.get(msgid)
+        crc.accumulate(bytes([cls.crc_extra if cls is not None else 0]))
+        c = crc.crc ^ (0x0100 if bad_crc else 0)
+        return head + payload + struct.pack("<H", c)
+
+    def replay(self, uart: int, data: bytes) -> None:
+        lib = self._lib
+        self.sent = bytearray()
+        lib.native_eeprom_cut(-1, lib.NATIVE_TEAR_NONE)
+        lib.native_power_on(1)
+        if not data:
+            self._run(uart, 20000)
+            return
+        framed = data[0] & 1
+        i, seq = 1, 0
+        while i < len(data):
+            ctl = data[i]
+            i += 1
+            if not framed:
+                n = min(CHUNKS[ctl & 7], len(data) - i)
+                self._feed(uart, data[i:i + n])
+                i += n
+                self._run(uart, STEPS_US[(ctl >> 3) & 7])
+                continue
+            sel = data[i] if i < len(data) else 0
+            i += 1 if i < len(data) else 0
+            ln = data[i] if i < len(data) else 0
+            i += 1 if i < len(data) else 0
+            ln = min(ln, len(data) - i)
+            payload = data[i:i + ln]
+            if ctl & 0x40:
+                self._feed(uart, payload)
+            elif uart == 2:
+                pkt = bytes([0x55, 0x50 + (sel & 15)]) + payload[:8].ljust(8, b"\0")
+                s = sum(pkt) & 0xFF
+                self._feed(uart, pkt + bytes([(~s & 0xFF) if ctl & 0x80 else s]))
+            else:
+                self._feed(uart, self._frame(self.ids[sel & 15], SYSIDS[(sel >> 4) & 3],
+                                             1 if sel & 0x40 else 190, seq & 0xFF, payload, bool(ctl & 0x80)))
+                seq += 1
+            i += ln
+            self._run(uart, STEPS_US[ctl & 7])
+        self._run(uart, TAIL_US)
+
+
+def _steps(gap_s: float) -> list[int]:
+    """Step indexes whose times add up to gap_s (to 100 us), largest first (at least one)."""
+    left = round(gap_s * 1e6)
+    out = []
+    for k in range(len(STEPS_US) - 1, 0, -1):
+        while left >= STEPS_US[k]:
+            out.append(k)
+            left -= STEPS_US[k]
+    return out or [0]
+
+
+def _chunks(n: int, pieces: int) -> list[int]:
+    """Chunk sizes from CHUNKS adding up to n, at least `pieces` of them (n >= pieces)."""
+    sizes = []
+    rest = n - (pieces - 1)  # keep one byte for each extra piece
+    while rest:
+        size = max(c for c in CHUNKS if c <= rest)
+        sizes.append(size)
+        rest -= size
+    return sizes + [1] * (pieces - 1)
+
+
+def encode_raw(sends: list[tuple[float, bytes]]) -> bytes:
+    """A RAW-mode input: each send as chunks; the time to the next send follows its last
+    chunk, and when that gap needs more than one step, the rest follows the next send's
+    first bytes (one each), so every frame completes when it did in the recording."""
+    out = bytearray([0])
+    carry: list[int] = []
+    for k, (t, data) in enumerate(sends):
+        gap = sends[k + 1][0] - t if k + 1 < len(sends) else 0.0
+        data = bytes(data)
+        lead = carry[:max(0, len(data) - 1)]
+        sizes = [1] * len(lead) + _chunks(len(data) - len(lead), 1)
+        steps = _steps(gap)
+        marks = lead + [0] * (len(sizes) - len(lead) - 1) + [steps[0]]
+        carry = steps[1:]
+        pos = 0
+        for size, step in zip(sizes, marks):
+            out.append(CHUNKS.index(size) | (step << 3))
+            out += data[pos:pos + size]
+            pos += size
+    return bytes(out)
+
+
+def encode_framed(sends: list[tuple[float, bytes]], mav=None) -> bytes:
+    """A FRAMED-mode input from MAVLink 2 frames (others are sent as raw records)."""
+    if mav is None:
+        from sur import dialect
+        mav = dialect.load()
+    ids = _msgids(mav)
+    out = bytearray([1])
+    for k, (t, data) in enumerate(sends):
+        gap = sends[k + 1][0] - t if k + 1 < len(sends) else 0.0
+        steps = _steps(gap)
+        step = steps[0]
+        data = bytes(data)
+        msgid = int.from_bytes(data[7:10], "little") if len(data) >= 12 and data[0] == 0xFD else None
+        if msgid in ids and data[5] in SYSIDS and data[6] in (1, 190) and len(data) == 12 + data[1]:
+            sel = ids.index(msgid) | (SYSIDS.index(data[5]) << 4) | (0x40 if data[6] == 1 else 0)
+            out += bytes([step, sel, data[1]]) + data[10:10 + data[1]]
+        else:
+            for j in range(0, len(data), 255):
+                part = data[j:j + 255]
+                out += bytes([0x40 | (step if j + 255 >= len(data) else 0), 0, len(part)]) + part
+        for extra in steps[1:]:  # the rest of the gap: records of time only
+            out += bytes([0x40 | extra, 0, 0])
+    return bytes(out)

@@ -1,0 +1,84 @@
+"""Coverage-guided fuzzing of the native core (libFuzzer + ASan + UBSan, tests/fuzz/): each
+harness runs 10 s on its corpus (seeded from recorded traffic) and must find no crash; every
+committed regression input (tests/fuzz/regressions/<harness>/) replays through the plain
+native build and leaves a robot that still answers. Longer campaigns: `make fuzz FUZZ_S=N`."""
+
+from __future__ import annotations
+
+import sys
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from hil import fuzz_build, fuzz_campaign
+from hil.fuzz_replay import Replayer, encode_framed, encode_raw
+from hil.simgcs import mavlink
+
+REPO = Path(__file__).resolve().parent.parent
+REGRESSIONS = REPO / "tests" / "fuzz" / "regressions"
+BUDGET_S = 10
+# Edges covered after 10 s from the seeds, measured at 600 / 242 / 184 (host / camera / imu);
+# the floors are well under that, so a harness that stopped reaching the protocol fails.
+MIN_COV = {"host": 400, "camera": 150, "imu": 100}
+
+sys.path.insert(0, str(REPO / "tools"))
+import fuzz_seeds  # noqa: E402
+
+
+def _types(data: bytes) -> Counter:
+    p = mavlink.MAVLink(None)
+    p.robust_parsing = True
+    return Counter(m.get_type() for m in p.parse_buffer(bytes(data)) or [])
+
+
+@pytest.mark.fuzz
+@pytest.mark.parametrize("harness", list(fuzz_build.HARNESSES))
+def test_fuzz_harness_finds_no_crash_in_its_budget(harness):
+    r = fuzz_campaign.run_harness(harness, BUDGET_S, REPO / "build" / "fuzz")
+    assert r.crashes == [], f"{harness}: crash inputs in build/fuzz/crashes/{harness}/: {r.crashes}"
+    assert r.exit_code == 0
+    assert r.executions >= 2000, r
+    assert r.cov >= MIN_COV[harness], r
+
+
+@pytest.mark.native
+@pytest.mark.parametrize("encode", [encode_raw, encode_framed], ids=["raw", "framed"])
+def test_seed_inputs_are_the_recorded_protocol(encode):
+    """A seed replayed the harness's way is the session it was recorded from: an upload of 10
+    items is requested item by item and accepted, then served back."""
+    sends = fuzz_seeds.host_sessions()["upload_download"]
+    r = Replayer()
+    r.replay(0, encode(sends))
+    got = _types(r.sent)
+    assert got["MISSION_REQUEST_INT"] == 10
+    assert got["MISSION_COUNT"] == 1 and got["MISSION_ITEM_INT"] == 10
+    assert got["MISSION_ACK"] == 1
+    p = mavlink.MAVLink(None)
+    p.robust_parsing = True
+    acks = [m for m in p.parse_buffer(bytes(r.sent)) if m.get_type() == "MISSION_ACK"]
+    assert all(a.type == mavlink.MAV_MISSION_ACCEPTED for a in acks)
+
+
+def _regressions():
+    return sorted(p for p in REGRESSIONS.glob("*/*") if p.is_file())
+
+
+def test_there_are_regression_inputs_for_every_harness():
+    have = {p.parent.name for p in _regressions()}
+    assert have == set(fuzz_build.HARNESSES)
+
+
+@pytest.mark.native
+@pytest.mark.parametrize("path", _regressions(), ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_regression_input_replays_and_the_robot_still_answers(path):
+    r = Replayer()
+    uart = fuzz_build.HARNESSES[path.parent.name]
+    r.replay(uart, path.read_bytes())
+    # The input's own run ends with 2 s of quiet: the robot kept its 1 Hz heartbeat on USART0.
+    host_out = r.sent if uart == 0 else None
+    r.sent = bytearray()
+    r._run(0, 1_100_000)
+    assert _types(r.sent)["HEARTBEAT"] >= 1
+    if host_out is not None:
+        assert _types(host_out)["HEARTBEAT"] >= 2

@@ -1,0 +1,149 @@
+"""Seed corpora for the fuzz harnesses, recorded from real traffic (nothing is committed).
+
+    python tools/fuzz_seeds.py [--out build/fuzz/corpus]
+
+host:   what a SimGcs sends in an upload of 10 items, a download, a parameter session
+        (PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_SET), arm/disarm/start/reboot
+        COMMAND_LONGs, MISSION_SET_CURRENT and a clear, against the native build; each as a
+        RAW and a FRAMED input (hil.fuzz_replay).
+camera: SUR_OBSTACLE frames as the OpenMV camera sends them.
+imu:    JY901 0x55 packets (acceleration, rates, angles) as the IMU streams them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import random
+import struct
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from hil.fuzz_replay import encode_framed, encode_raw  # noqa: E402
+from hil.native import NativeSim  # noqa: E402
+from hil.simgcs import SimGcs, mavlink, pool_points  # noqa: E402
+
+
+class Recorder:
+    """A robot whose USART0 input is recorded with the simulated time of each send."""
+
+    def __init__(self, robot):
+        self.robot = robot
+        self.sends: list[tuple[float, bytes]] = []
+
+    def feed(self, i, data):
+        if i == 0:
+            self.sends.append((self.robot.time_s, bytes(data)))
+        self.robot.feed(i, data)
+
+    def __getattr__(self, name):
+        return getattr(self.robot, name)
+
+
+def host_sessions() -> dict[str, list[tuple[float, bytes]]]:
+    out = {}
+    sessions = {
+        "upload_download": lambda g: (g.upload(pool_points(10, seed=1)), g.download()),
+        "params": _params,
+        "commands": _commands,
+        "clear_current": _clear_current,
+    }
+    for name, fn in sessions.items():
+        with NativeSim() as sim:
+            rec = Recorder(sim)
+            gcs = SimGcs(rec)
+            gcs.run(0.05)
+            fn(gcs)
+            out[name] = rec.sends
+    return out
+
+
+def _params(g):
+    g.send(mavlink.MAVLink_param_request_list_message(1, 1))
+    g.run(0.5)
+    g.send(mavlink.MAVLink_param_request_read_message(1, 1, b"WP_RADIUS", -1))
+    g.run(0.05)
+    g.send(mavlink.MAVLink_param_request_read_message(1, 1, b"", 3))
+    g.run(0.05)
+    g.send(mavlink.MAVLink_param_set_message(1, 1, b"CRUISE_SPD", 0.2, 9))
+    g.run(0.05)
+    g.send(mavlink.MAVLink_param_set_message(1, 1, b"WV_X_MIN", 5.0, 9))
+    g.run(0.05)
+
+
+def _commands(g):
+    g.upload(pool_points(3, seed=2))
+    for cmd, p1 in ((400, 1), (300, 0), (193, 0), (400, 0), (246, 1)):
+        g.send(mavlink.MAVLink_command_long_message(1, 1, cmd, 0, p1, 0, 0, 0, 0, 0, 0))
+        g.run(0.05)
+
+
+def _clear_current(g):
+    g.upload(pool_points(4, seed=3))
+    g.send(mavlink.MAVLink_mission_set_current_message(1, 1, 2))
+    g.run(0.05)
+    g.send(mavlink.MAVLink_mission_clear_all_message(1, 1, 0))
+    g.run(0.05)
+    g.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0))
+    g.run(0.05)
+
+
+def camera_frames(n: int = 20, seed: int = 5) -> list[tuple[float, bytes]]:
+    rng = random.Random(seed)
+    tx = mavlink.MAVLink(None, srcSystem=1, srcComponent=mavlink.MAV_COMP_ID_CAMERA)
+    fields = mavlink.MAVLink_sur_obstacle_message.fieldnames
+    sends = []
+    for k in range(n):
+        vals = []
+        for f in fields:
+            t = mavlink.MAVLink_sur_obstacle_message.fieldtypes[fields.index(f)]
+            vals.append(rng.randrange(0, 200) if t.startswith(("uint", "int")) else rng.uniform(-3, 3))
+        sends.append((k * 0.1, mavlink.MAVLink_sur_obstacle_message(*vals).pack(tx)))
+    return sends
+
+
+def jy901_packets(n: int = 30, seed: int = 6) -> list[tuple[float, bytes]]:
+    rng = random.Random(seed)
+    sends = []
+    for k in range(n):
+        for kind in (0x51, 0x52, 0x53):
+            body = bytes([0x55, kind]) + struct.pack("<hhhh", *(rng.randrange(-32768, 32768) for _ in range(4)))
+            sends.append((k * 0.01, body + bytes([sum(body) & 0xFF])))
+    return sends
+
+
+def corpora() -> dict[str, list[bytes]]:
+    host = host_sessions()
+    cam, imu = camera_frames(), jy901_packets()
+    return {
+        "host": [enc(s) for s in host.values() for enc in (encode_raw, encode_framed)],
+        "camera": [encode_raw(cam), encode_framed(cam)],
+        "imu": [encode_raw(imu)],
+    }
+
+
+def write(out: Path) -> dict[str, int]:
+    counts = {}
+    for name, inputs in corpora().items():
+        d = out / name
+        d.mkdir(parents=True, exist_ok=True)
+        for data in inputs:
+            (d / ("seed-" + hashlib.sha1(data).hexdigest()[:16])).write_bytes(data)
+        counts[name] = len(inputs)
+    return counts
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "build" / "fuzz" / "corpus")
+    a = ap.parse_args(argv)
+    for name, n in write(a.out).items():
+        print(f"{name}: {n} seed inputs in {a.out / name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
