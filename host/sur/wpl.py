@@ -60,8 +60,8 @@ def waypoints(points, hold_s: float = 0.0, accept_m: float = 0.0) -> list[Missio
 
 
 def _fmt(v: float) -> str:
-    if math.isnan(v):
-        return "nan"
+    if not math.isfinite(v):  # a parameter read as inf (loads accepts it) is written back as such
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
     return repr(float(v)) if v != int(v) else f"{v:.1f}"
 
 

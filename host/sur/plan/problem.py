@@ -103,8 +103,18 @@ def parse_targets(text: str, name: str = "<targets>") -> np.ndarray:
     Raises InputFileError naming the file and the line for an empty file, a wrong header,
     a missing, non-numeric or non-finite cell, and duplicate targets.
     """
-    rows = list(csv.reader(io.StringIO(text)))
-    lines = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
+    # Universal newlines (a lone CR ends a line, as old spreadsheets write); the line number
+    # of a row is where it starts (a quoted cell may span lines).
+    reader = csv.reader(io.StringIO(text, newline=None))
+    lines = []
+    start = 1
+    try:
+        for r in reader:
+            if any(c.strip() for c in r):
+                lines.append((start, r))
+            start = reader.line_num + 1
+    except csv.Error as e:
+        raise InputFileError(f"{name}:{reader.line_num}: not CSV: {e}") from None
     if not lines:
         raise InputFileError(f"{name}: empty file, expected the header {','.join(HEADER)}")
     lineno, head = lines[0]
