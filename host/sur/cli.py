@@ -170,12 +170,18 @@ def do_upload(args, session: Session) -> int:
     items = wpl.read(args.mission)  # a bad file fails before the port is touched
     link = session.open(args, _timing(args)["heartbeat_timeout_s"])
     bar = ProgressBar("upload")
+    stats = mission.TransferStats()
     try:
-        mission.upload(link, items, progress=bar, **_timing(args))
+        mission.upload(link, items, progress=bar, stats=stats, **_timing(args))
     finally:
         bar.finish()
-    print(f"uploaded {len(items)} items to system {link.target_system} on {args.port}")
+    print(f"uploaded {len(items)} items to system {link.target_system} on {args.port} ({_retries(stats)})")
     return 0
+
+
+def _retries(stats: mission.TransferStats) -> str:
+    n = stats.retries
+    return f"{n} {'retry' if n == 1 else 'retries'}"
 
 
 def check_output(path: str) -> None:
@@ -200,22 +206,24 @@ def do_download(args, session: Session) -> int:
     check_output(args.output)
     link = session.open(args, _timing(args)["heartbeat_timeout_s"])
     bar = ProgressBar("download")
+    stats = mission.TransferStats()
     try:
-        items = mission.download(link, progress=bar, **_timing(args))
+        items = mission.download(link, progress=bar, stats=stats, **_timing(args))
     finally:
         bar.finish()
     try:
         wpl.write(args.output, items)
     except OSError as e:
         raise InputFileError(f"{args.output}: cannot write: {e.strerror or e}") from None
-    print(f"downloaded {len(items)} items from system {link.target_system} to {args.output}")
+    print(f"downloaded {len(items)} items from system {link.target_system} to {args.output} ({_retries(stats)})")
     return 0
 
 
 def do_clear(args, session: Session) -> int:
     link = session.open(args, _timing(args)["heartbeat_timeout_s"])
-    mission.clear(link, **_timing(args))
-    print(f"cleared the mission of system {link.target_system} on {args.port}")
+    stats = mission.TransferStats()
+    mission.clear(link, stats=stats, **_timing(args))
+    print(f"cleared the mission of system {link.target_system} on {args.port} ({_retries(stats)})")
     return 0
 
 

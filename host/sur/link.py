@@ -27,6 +27,7 @@ from __future__ import annotations
 import collections
 import os
 import stat
+import struct
 import time
 from dataclasses import dataclass
 from types import ModuleType
@@ -63,6 +64,70 @@ def dtr_applies(url: str) -> bool:
     if stat.S_ISCHR(st.st_mode) and 136 <= os.major(st.st_rdev) <= 143:  # Unix98 pty slaves
         return False
     return True
+
+
+class Framer:
+    """MAVLink 1 and 2 frames out of a byte stream, for a lossy line.
+
+    pymavlink's parser (robust mode included) takes a frame's declared length of bytes and
+    drops them all when the CRC fails; after a lost byte those include the start of the next
+    frame, so one lost byte costs two frames, and the retry that follows a lost answer is the
+    frame that gets eaten. And it decodes a frame of an unknown message id without any CRC
+    check (it cannot know the CRC_EXTRA), so a flipped id or length byte passes as an
+    "UNKNOWN" message up to 267 bytes long that swallows the good frames behind it. This
+    framer accepts only ids of the dialect, with a length that the message can have (a
+    flipped length byte must not make it wait for 255 bytes while answers queue behind) and
+    a good CRC; after a bad frame it drops only its first byte and looks for the next start
+    marker from there.
+    """
+
+    _STX2, _STX1 = 0xFD, 0xFE
+
+    def __init__(self, mav, mav_error: type[Exception], mavlink_map: dict):
+        """mav: a dialect's MAVLink object (its decode() checks the CRC of known ids);
+        mav_error: the dialect's MAVError; mavlink_map: its id -> message class table."""
+        self.mav = mav
+        self._max_len = {i: cls.unpacker.size for i, cls in mavlink_map.items()}
+        self._errors = (mav_error, struct.error, ValueError, IndexError, TypeError)
+        self.buf = bytearray()
+        self.bad_frames = 0
+
+    def feed(self, data: bytes) -> list:
+        self.buf += data
+        out = []
+        buf = self.buf
+        while True:
+            starts = [i for i in (buf.find(self._STX2), buf.find(self._STX1)) if i >= 0]
+            if not starts:
+                buf.clear()
+                return out
+            del buf[:min(starts)]
+            if len(buf) < 3:
+                return out
+            if buf[0] == self._STX2:
+                if len(buf) < 10:
+                    return out
+                n = 12 + buf[1] + (13 if buf[2] & 0x01 else 0)
+                msgid = buf[7] | buf[8] << 8 | buf[9] << 16
+            else:
+                if len(buf) < 6:
+                    return out
+                n = 8 + buf[1]
+                msgid = buf[5]
+            if buf[1] > self._max_len.get(msgid, -1):  # unknown id, or longer than it can be
+                self.bad_frames += 1
+                del buf[:1]
+                continue
+            if len(buf) < n:
+                return out
+            try:
+                msg = self.mav.decode(bytearray(buf[:n]))
+            except self._errors:
+                self.bad_frames += 1
+                del buf[:1]
+                continue
+            del buf[:n]
+            out.append(msg)
 
 
 @dataclass(frozen=True)
@@ -109,21 +174,25 @@ class Link:
 
     @classmethod
     def from_serial(cls, ser, *, name: str | None = None, mav: ModuleType | None = None,
-                    sysid: int = GCS_SYSID, compid: int = GCS_COMPID) -> "Link":
+                    sysid: int = GCS_SYSID, compid: int = GCS_COMPID,
+                    clock: Callable[[], float] | None = None) -> "Link":
         """Wrap an already open serial-like object: ``read(n) -> bytes`` that returns within
         a short timeout, ``write(bytes)``, optionally ``in_waiting``, ``flush()``, ``close()``.
-        :meth:`close` closes it."""
+        :meth:`close` closes it. ``clock`` (default ``time.monotonic``) is what timeouts are
+        measured on: a simulated robot's clock makes a whole session run in simulated time."""
         link = cls.__new__(cls)
         link._setup(ser, name or getattr(ser, "name", None) or getattr(ser, "port", None) or repr(ser),
-                    mav, sysid, compid)
+                    mav, sysid, compid, clock)
         return link
 
-    def _setup(self, ser, name, mav, sysid, compid):
+    def _setup(self, ser, name, mav, sysid, compid, clock=None):
+        self.clock = clock or time.monotonic
         self.ser = ser
         self.name = str(name)
         self.dialect = mav if mav is not None else dialect.load()
         self.mav = self.dialect.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.mav.robust_parsing = True  # bad CRC or unknown ids become BAD_DATA, not exceptions
+        self._framer = Framer(self.mav, self.dialect.MAVError, self.dialect.mavlink_map)  # what the port's bytes are parsed with
         self.sysid = sysid
         self.compid = compid
         self.target_system: int | None = None
@@ -134,7 +203,7 @@ class Link:
         self.bytes_out = 0
         self.reset = True
         self.dtr_applies = False
-        self.opened_at = time.monotonic()
+        self.opened_at = self.clock()
         self.first_status = None  # (SUR_STATUS, monotonic time) of the robot's first status
         self._listeners: list[Callable[[object], None]] = []
 
@@ -185,10 +254,10 @@ class Link:
         if not data:
             return
         self.bytes_in += len(data)
-        msgs = self.mav.parse_buffer(data)
+        msgs = self._framer.feed(data)
         if not msgs:
             return
-        now = time.monotonic()
+        now = self.clock()
         for msg in msgs:
             if msg.get_type() == "BAD_DATA":
                 continue
@@ -224,14 +293,14 @@ class Link:
         if self.ser is None:
             raise LinkError(f"{self.name}: link is closed")
         wanted = None if types is None else {types} if isinstance(types, str) else set(types)
-        deadline = time.monotonic() + timeout_s
+        deadline = self.clock() + timeout_s
         while True:
             while self._pending:
                 msg = self._pending.popleft()
                 if (wanted is None or msg.get_type() in wanted) and self._from_robot(msg) \
                         and (pred is None or pred(msg)):
                     return msg
-            if time.monotonic() >= deadline:
+            if self.clock() >= deadline:
                 return None
             self._read_some()
 

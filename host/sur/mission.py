@@ -24,6 +24,7 @@ so a mission with 4-decimal coordinates and float32-representable values comes b
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable, Iterable
 
 import numpy as np
@@ -44,6 +45,20 @@ _LOCAL_FRAMES = ("MAV_FRAME_LOCAL_NED", "MAV_FRAME_LOCAL_ENU", "MAV_FRAME_LOCAL_
 _INT32 = (-2**31, 2**31 - 1)
 
 Progress = Callable[[int, int], None]
+
+
+@dataclass
+class TransferStats:
+    """What a transfer cost beyond the minimum, filled in as it goes (pass one to
+    :func:`upload`, :func:`download` or :func:`clear` to read it afterwards, also after a
+    failure)."""
+
+    resends: int = 0  #: messages sent again because no answer came within the timeout
+    rerequests: int = 0  #: items sent again because the robot asked for one it was sent already
+
+    @property
+    def retries(self) -> int:
+        return self.resends + self.rerequests
 
 
 # ---------------------------------------------------------------------- item encoding
@@ -115,7 +130,7 @@ def _target(link, heartbeat_timeout_s: float) -> tuple[int, int]:
 
 
 def _exchange(link, msg, types: tuple[str, ...], what: str, timeout_s: float, retries: int,
-              pred=None):
+              pred=None, stats: TransferStats | None = None):
     """Send ``msg`` and wait for an answer of ``types``; resend on silence, ``retries`` times.
     Only answers about the mission (MAV_MISSION_TYPE_MISSION) count."""
     mission_type = link.dialect.MAV_MISSION_TYPE_MISSION
@@ -123,7 +138,9 @@ def _exchange(link, msg, types: tuple[str, ...], what: str, timeout_s: float, re
     def ok(m):
         return getattr(m, "mission_type", mission_type) == mission_type and (pred is None or pred(m))
 
-    for _ in range(retries + 1):
+    for attempt in range(retries + 1):
+        if attempt and stats is not None:
+            stats.resends += 1
         link.send(msg)
         ans = link.recv(types, timeout_s, pred=ok)
         if ans is not None:
@@ -151,12 +168,12 @@ def _report(progress: Progress | None, done: int, total: int) -> None:
 # ---------------------------------------------------------------------- operations
 def upload(link, items: Iterable[MissionItem], progress: Progress | None = None,
            timeout_s: float = TIMEOUT_S, retries: int = RETRIES,
-           heartbeat_timeout_s: float = HEARTBEAT_TIMEOUT_S) -> None:
+           heartbeat_timeout_s: float = HEARTBEAT_TIMEOUT_S, stats: TransferStats | None = None) -> None:
     """Write ``items`` as the robot's mission (replacing the stored one when it accepts).
 
     ``progress(done, total)`` is called with 0 first, then as the robot requests items, and
     with ``total`` when it accepted. Every item is encoded before anything is sent, so a bad
-    item raises InputFileError with the robot untouched.
+    item raises InputFileError with the robot untouched. ``stats`` counts the retries.
     """
     mav = link.dialect
     items = list(items)
@@ -169,9 +186,10 @@ def upload(link, items: Iterable[MissionItem], progress: Progress | None = None,
     sent = mav.MAVLink_mission_count_message(ts, tc, n, mav.MAV_MISSION_TYPE_MISSION)
     last_seq = None
     what = "MISSION_REQUEST_INT for item 0" if n else "MISSION_ACK"
+    requested: set[int] = set()
     try:
         while True:
-            ans = _exchange(link, sent, types, what, timeout_s, retries)
+            ans = _exchange(link, sent, types, what, timeout_s, retries, stats=stats)
             if ans.get_type() == "MISSION_ACK":
                 if ans.type != mav.MAV_MISSION_ACCEPTED:
                     raise _rejected(mav, ans.type, last_seq, "mission")
@@ -185,6 +203,9 @@ def upload(link, items: Iterable[MissionItem], progress: Progress | None = None,
             if seq > done:
                 done = seq
                 _report(progress, done, n)
+            if seq in requested and stats is not None:
+                stats.rerequests += 1
+            requested.add(seq)
             sent, last_seq = msgs[seq], seq
             what = ("MISSION_ACK" if seq == n - 1
                     else f"MISSION_REQUEST_INT for item {seq + 1} or MISSION_ACK")
@@ -196,13 +217,15 @@ def upload(link, items: Iterable[MissionItem], progress: Progress | None = None,
 
 
 def download(link, progress: Progress | None = None, timeout_s: float = TIMEOUT_S,
-             retries: int = RETRIES, heartbeat_timeout_s: float = HEARTBEAT_TIMEOUT_S) -> list[MissionItem]:
-    """Read the robot's stored mission. ``progress(done, total)`` after the count and each item."""
+             retries: int = RETRIES, heartbeat_timeout_s: float = HEARTBEAT_TIMEOUT_S,
+             stats: TransferStats | None = None) -> list[MissionItem]:
+    """Read the robot's stored mission. ``progress(done, total)`` after the count and each item;
+    ``stats`` counts the retries."""
     mav = link.dialect
     ts, tc = _target(link, heartbeat_timeout_s)
     mt = mav.MAV_MISSION_TYPE_MISSION
     ans = _exchange(link, mav.MAVLink_mission_request_list_message(ts, tc, mt),
-                    ("MISSION_COUNT", "MISSION_ACK"), "MISSION_COUNT", timeout_s, retries)
+                    ("MISSION_COUNT", "MISSION_ACK"), "MISSION_COUNT", timeout_s, retries, stats=stats)
     if ans.get_type() == "MISSION_ACK":
         raise _rejected(mav, ans.type, None, "mission download")
     n = ans.count
@@ -213,7 +236,7 @@ def download(link, progress: Progress | None = None, timeout_s: float = TIMEOUT_
             ans = _exchange(link, mav.MAVLink_mission_request_int_message(ts, tc, seq, mt),
                             ("MISSION_ITEM_INT", "MISSION_ACK"), f"MISSION_ITEM_INT for item {seq}",
                             timeout_s, retries,
-                            pred=lambda m, s=seq: m.get_type() == "MISSION_ACK" or m.seq == s)
+                            pred=lambda m, s=seq: m.get_type() == "MISSION_ACK" or m.seq == s, stats=stats)
             if ans.get_type() == "MISSION_ACK":
                 raise _rejected(mav, ans.type, seq, "mission download")
             items.append(decode_item(mav, ans))
@@ -228,12 +251,12 @@ def download(link, progress: Progress | None = None, timeout_s: float = TIMEOUT_
 
 
 def clear(link, timeout_s: float = TIMEOUT_S, retries: int = RETRIES,
-          heartbeat_timeout_s: float = HEARTBEAT_TIMEOUT_S) -> None:
+          heartbeat_timeout_s: float = HEARTBEAT_TIMEOUT_S, stats: TransferStats | None = None) -> None:
     """Erase the robot's stored mission."""
     mav = link.dialect
     ts, tc = _target(link, heartbeat_timeout_s)
     mt = mav.MAV_MISSION_TYPE_MISSION
     ans = _exchange(link, mav.MAVLink_mission_clear_all_message(ts, tc, mt), ("MISSION_ACK",),
-                    "MISSION_ACK", timeout_s, retries)
+                    "MISSION_ACK", timeout_s, retries, stats=stats)
     if ans.type != mav.MAV_MISSION_ACCEPTED:
         raise _rejected(mav, ans.type, None, "clear")
