@@ -4,6 +4,9 @@
 
 - firmware: bench.firmware (issue 2: upload time against its floor, sizes, stack, step cycles)
 - planners: `sur bench planners` (issue 3: tour length and time against the LKH optimum)
+- holding up (issue 10): bench.abuse (1 MiB random per UART), bench.link_faults (100 trials
+  per fault setting), bench.power_loss (500 resets in uploads and in clears), bench.watchdog
+  (1500 random hang sites)
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import firmware
+from bench import abuse, firmware, link_faults, power_loss, watchdog
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -26,6 +29,12 @@ def main(argv=None) -> int:
     print("== firmware", flush=True)
     print(firmware.summary(firmware.run(a.out)), flush=True)
     print(f"   (written to {a.out / 'firmware.json'})\n", flush=True)
+    for name, mod in (("abuse", abuse), ("link faults", link_faults), ("power loss", power_loss),
+                      ("watchdog", watchdog)):
+        print(f"== {name}", flush=True)
+        res = mod.run(a.out)
+        print(mod.summary(res), flush=True)
+        print(f"   (written to {a.out})\n", flush=True)
     print("== planners", flush=True)
     cmd = [sys.executable, "-m", "sur", "bench", "planners", "--out", str(a.out / "planners")]
     if a.quick:

@@ -384,6 +384,20 @@ class AvrSim:
         if self._lib.avrs_write_flash(self._core(), sym.address, b"\xff\xcf", 2) < 0:
             raise AvrError(f"cannot patch {function} at 0x{sym.address:x}")
 
+    def inject_hang_at(self, address: int) -> None:
+        """Harness: the instruction at flash byte address (an instruction boundary, e.g. from
+        `avr-objdump -d`) becomes `rjmp .-2`: the code hangs when it gets there. The patch
+        stays across resets; restore_flash() puts the original bytes back."""
+        if address < 0 or address % 2:
+            raise AvrError(f"0x{address:x} is not an instruction address (even, >= 0)")
+        if self._lib.avrs_write_flash(self._core(), address, b"\xff\xcf", 2) < 0:
+            raise AvrError(f"cannot patch flash at 0x{address:x}")
+
+    def restore_flash(self, address: int, original: bytes) -> None:
+        """Harness: writes original bytes back into flash at address (undoes inject_hang_at)."""
+        if self._lib.avrs_write_flash(self._core(), address, bytes(original), len(original)) < 0:
+            raise AvrError(f"cannot write flash at 0x{address:x}")
+
     def bootloader_clears_mcusr(self, on: bool = True) -> None:
         """Harness: from the next reset on, MCUSR reads 0 when the application starts, as
         the Mega's stk500v2 bootloader leaves it (it reads and clears MCUSR itself)."""
