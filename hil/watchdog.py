@@ -33,7 +33,8 @@ class Site:
     address: int
     function: str
     original: bytes   # the instruction's first word, to restore
-    irq_off: bool = False  # between a `cli` and the next `sei` / `out 0x3f` (SREG) in the listing
+    irq_off: bool = False  # after a `cli`, up to the next `sei` / `out 0x3f` (SREG) in the listing
+    #                        (a function called inside an ATOMIC_BLOCK runs with interrupts off too)
 
 
 @dataclass
@@ -89,11 +90,11 @@ def loop_sites(elf, roots=ROOTS, depth: int = 3) -> list[Site]:
     for f in loop_functions(funcs, roots, depth):
         off = False
         for a, raw, mnem, ops in funcs[f]:
-            if mnem == "sei" or (mnem == "out" and ops.startswith("0x3f")):
-                off = False
-            out.append(Site(a, f, raw[:2], off))
+            out.append(Site(a, f, raw[:2], off))  # a hang at the sei / SREG restore: still off
             if mnem == "cli":
                 off = True
+            elif mnem == "sei" or (mnem == "out" and ops.startswith("0x3f")):
+                off = False
     return out
 
 
