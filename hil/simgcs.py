@@ -55,8 +55,11 @@ class SimGcs:
         """Lets simulated time pass, collecting what the robot sends."""
         t_end = self.robot.time_s + seconds
         while self.robot.time_s < t_end - 1e-9:
+            before = self.robot.time_s
             self.robot.run_seconds(min(self.step_s, t_end - self.robot.time_s))
             self._pump()
+            if self.robot.time_s == before:
+                break  # less than one clock cycle left (the AVR image runs whole cycles)
 
     def recv(self, types, timeout_s: float = 2.0, pred=None):
         """The first message of one of types (oldest first) within timeout_s of simulated
