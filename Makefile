@@ -91,12 +91,15 @@ ASAN_LIB = $(shell gcc -print-file-name=libasan.so)
 UBSAN_LIB = $(shell gcc -print-file-name=libubsan.so)
 
 .PHONY: test
+# Both passes run even when the first has failures (so a known failure does not hide what
+# the sanitizers say); the target fails if either did.
 test: setup firmware native native-asan avrsim planner
-	$(PY) -m pytest -q
-	@echo "== native core under AddressSanitizer + UndefinedBehaviorSanitizer"
+	@status=0; $(PY) -m pytest -q || status=$$?; \
+	echo "== native core under AddressSanitizer + UndefinedBehaviorSanitizer"; \
 	LD_PRELOAD="$(ASAN_LIB) $(UBSAN_LIB)" ASAN_OPTIONS=detect_leaks=0 \
 	  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 SUR_NATIVE_VARIANT=asan \
-	  $(PY) -m pytest -q -m native tests
+	  $(PY) -m pytest -q -m native tests || status=$$?; \
+	exit $$status
 
 .PHONY: demo
 demo: setup firmware avrsim planner
