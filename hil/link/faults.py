@@ -20,6 +20,7 @@ from __future__ import annotations
 import collections
 import os
 import pty
+import random
 import select
 import termios
 import threading
@@ -53,7 +54,6 @@ class FaultFilter:
     """The faults applied to a byte stream, in order; counts what it did."""
 
     def __init__(self, faults: Faults | None = None, seed: int = 0):
-        import random
         self.faults = faults or Faults()
         self.rng = random.Random(seed)
         self._queue: collections.deque = collections.deque()  # (release time, byte)
