@@ -15,7 +15,7 @@ proposed patch is docs/holding-firmware-proposal.patch):
    one item in ~65 exhausts the budget: a 30-item upload needs >= 13 rounds per item to
    succeed 99 % of the time.
 Measured (20 trials, 30 items, both directions 1 % loss + 0.1 % flips, --timeout 0.3
---retries 15): 3/20 now; 18/20 with fix 1; 20/20 with the whole patch."""
+--retries 15, seed 61): 2/20 now; 18/20 with fix 1; 20/20 with the whole patch."""
 
 from __future__ import annotations
 
@@ -136,7 +136,7 @@ def test_no_trial_commits_a_mission_other_than_the_one_sent(native_robot):
 
 @pytest.mark.native
 def test_transfers_through_1pct_loss_and_bit_flips_succeed_through_retries(native_robot):
-    """FIRMWARE DEFECTS 1 and 2 (fails now: 3 of 20 succeed): see the module docstring."""
+    """FIRMWARE DEFECTS 1 and 2 (fails now: 2 of 20 succeed): see the module docstring."""
     trials = run_trials(native_robot, N_TRIALS, LOSSY, LOSSY, seed=61, **TUNED)
     assert sum(t.ok for t in trials) == N_TRIALS, _summary(trials)
 
