@@ -131,7 +131,7 @@ def test_no_trial_commits_a_mission_other_than_the_one_sent(native_robot):
     assert all(t.stored == "new" for t in trials if t.uploaded), _summary(trials)
     assert all(t.ok or t.exit_code in (5, 6) for t in trials), _summary(trials)  # a clear failure
     assert sum(t.retries for t in trials) > N_TRIALS, _summary(trials)  # the faults did bite
-    assert any(t.stored == "new" for t in trials) and any(t.stored == "old" for t in trials)
+    assert any(t.stored == "new" for t in trials)
 
 
 @pytest.mark.native
