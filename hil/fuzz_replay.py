@@ -16,7 +16,7 @@ import struct
 from hil.native import NativeSim
 
 STEPS_US = (0, 100, 1000, 5000, 20000, 100000, 300000, 1000000)
-CHUNKS = (1, 2, 4, 8, 16, 32, 64, 255)
+CHUNKS = (0, 1, 2, 4, 16, 32, 64, 255)  # 0: a record of time only
 #: mav.c's receive table in fuzz_drive.h's order (ids), the last one again
 MSGIDS = (0, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 76, None, 73)
 SYSIDS = (255, 1, 0, 42)
@@ -122,36 +122,33 @@ def _steps(gap_s: float) -> list[int]:
     return out or [0]
 
 
-def _chunks(n: int, pieces: int) -> list[int]:
-    """Chunk sizes from CHUNKS adding up to n, at least `pieces` of them (n >= pieces)."""
+def _chunks(n: int) -> list[int]:
+    """Chunk sizes from CHUNKS adding up to n (n >= 1), largest first."""
     sizes = []
-    rest = n - (pieces - 1)  # keep one byte for each extra piece
-    while rest:
-        size = max(c for c in CHUNKS if c <= rest)
+    while n:
+        size = max(c for c in CHUNKS if c <= n)
         sizes.append(size)
-        rest -= size
-    return sizes + [1] * (pieces - 1)
+        n -= size
+    return sizes
 
 
 def encode_raw(sends: list[tuple[float, bytes]]) -> bytes:
-    """A RAW-mode input: each send as chunks; the time to the next send follows its last
-    chunk, and when that gap needs more than one step, the rest follows the next send's
-    first bytes (one each), so every frame completes when it did in the recording."""
+    """A RAW-mode input: each send as chunks with no time between them (a frame's bytes come
+    back to back), then the time to the next send in records of time only."""
     out = bytearray([0])
-    carry: list[int] = []
     for k, (t, data) in enumerate(sends):
         gap = sends[k + 1][0] - t if k + 1 < len(sends) else 0.0
         data = bytes(data)
-        lead = carry[:max(0, len(data) - 1)]
-        sizes = [1] * len(lead) + _chunks(len(data) - len(lead), 1)
         steps = _steps(gap)
-        marks = lead + [0] * (len(sizes) - len(lead) - 1) + [steps[0]]
-        carry = steps[1:]
         pos = 0
-        for size, step in zip(sizes, marks):
+        sizes = _chunks(len(data)) if data else []
+        for j, size in enumerate(sizes):
+            step = steps[0] if j == len(sizes) - 1 else 0
             out.append(CHUNKS.index(size) | (step << 3))
             out += data[pos:pos + size]
             pos += size
+        for extra in (steps[1:] if sizes else steps):
+            out.append(CHUNKS.index(0) | (extra << 3))
     return bytes(out)
 
 

@@ -5,8 +5,8 @@
  * time, from power-on (erased EEPROM) every time:
  *
  *   byte 0, bit 0 clear: RAW mode. Then records of [ctl][chunk bytes...]: ctl's low 3 bits
- *     choose the chunk size (1..255 bytes), bits 3..5 the simulated time run after it
- *     (0 us .. 1 s), so framing, timeouts and half-received frames meet.
+ *     choose the chunk size (0..255 bytes; 0: time only), bits 3..5 the simulated time run
+ *     after it (0 us .. 1 s), so framing, timeouts and half-received frames meet.
  *   byte 0, bit 0 set: FRAMED mode (host and camera links). Records of [ctl][sel][len][payload]:
  *     the harness wraps the payload into a MAVLink 2 frame of one of the messages the
  *     firmware receives (sel's low 4 bits), with a correct CRC (so the fuzzer reaches the
@@ -33,7 +33,7 @@
 #include "native.h"
 
 static const uint32_t fuzz_steps_us[8] = {0, 100, 1000, 5000, 20000, 100000, 300000, 1000000};
-static const uint8_t fuzz_chunks[8] = {1, 2, 4, 8, 16, 32, 64, 255};
+static const uint8_t fuzz_chunks[8] = {0, 1, 2, 4, 16, 32, 64, 255}; /* 0: time only */
 
 /* The messages the firmware receives (mav.c's table), by id. */
 static const uint32_t fuzz_msgids[16] = {
