@@ -9,7 +9,7 @@ BUILD    := build
 PORT     ?= /dev/ttyACM0
 
 APT_PKGS := gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev avrdude \
-            python3-venv python3-dev build-essential pkg-config
+            python3-venv python3-dev build-essential pkg-config clang-14 libclang-rt-14-dev
 # node and npm (camera tests: MicroPython's WebAssembly port): Debian's nodejs npm, installed
 # when the commands are missing (a node from elsewhere, e.g. NodeSource's, ships its own npm,
 # and Debian's npm package conflicts with it)
@@ -107,12 +107,15 @@ ASAN_LIB = $(shell gcc -print-file-name=libasan.so)
 UBSAN_LIB = $(shell gcc -print-file-name=libubsan.so)
 
 .PHONY: test
+# Both passes run even when the first has failures (so a known failure does not hide what
+# the sanitizers say); the target fails if either did.
 test: setup firmware native native-asan avrsim planner
-	$(PY) -m pytest -q
-	@echo "== native core under AddressSanitizer + UndefinedBehaviorSanitizer"
+	@status=0; $(PY) -m pytest -q || status=$$?; \
+	echo "== native core under AddressSanitizer + UndefinedBehaviorSanitizer"; \
 	LD_PRELOAD="$(ASAN_LIB) $(UBSAN_LIB)" ASAN_OPTIONS=detect_leaks=0 \
 	  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 SUR_NATIVE_VARIANT=asan \
-	  $(PY) -m pytest -q -m native tests
+	  $(PY) -m pytest -q -m native tests || status=$$?; \
+	exit $$status
 
 .PHONY: demo
 demo: setup firmware avrsim planner
@@ -129,6 +132,13 @@ sim: setup firmware native avrsim planner
 bench: setup firmware native avrsim planner
 	$(PY) -m bench.run --out $(BUILD)/bench
 
+# Coverage-guided fuzzing of the native core (libFuzzer + ASan + UBSan, clang): each harness
+# in tests/fuzz/ for FUZZ_S seconds; report in build/fuzz/report.txt.
+FUZZ_S ?= 60
+.PHONY: fuzz
+fuzz: setup mavlink native
+	$(PY) -m hil.fuzz_campaign --seconds $(FUZZ_S) --out $(BUILD)/fuzz
+
 .PHONY: flash
 flash: firmware
 	avrdude -c wiring -p atmega2560 -P $(PORT) -b 115200 -D -U flash:w:$(AVR_DIR)/sur.hex:i
@@ -142,4 +152,4 @@ help:
 	@echo "make demo    plan, upload and swim the paper's pool mission in the simulator"
 	@echo "make test    every test (sets itself up on a fresh Debian 12 machine)"
 	@echo "make sim [SCENARIO=hil/scenarios/....toml] [BACKEND=native|avr]   one pool run into build/sim"
-	@echo "make setup | firmware | native | planner | bench | flash PORT=/dev/ttyACM0 | clean"
+	@echo "make setup | firmware | native | planner | bench | fuzz FUZZ_S=60 | flash PORT=/dev/ttyACM0 | clean"

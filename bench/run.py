@@ -7,6 +7,9 @@
 - camera: bench.camera (issue 8: errors and detection vs range, per-frame cost, render speed)
 - swim: bench.swim (issue 7: the 12-target tour on both backends: step cycles, sizes, stack,
   simulation speed, path, time and errors against the plan and the paper)
+- holding up (issue 10): bench.abuse (1 MiB random per UART), bench.link_faults (100 trials
+  per fault setting), bench.power_loss (500 resets in uploads and in clears), bench.watchdog
+  (1500 random hang sites)
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import camera, firmware, swim
+from bench import abuse, camera, firmware, link_faults, power_loss, swim, watchdog
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -35,6 +38,12 @@ def main(argv=None) -> int:
     print("== camera", flush=True)
     print(camera.summary(camera.run(a.out / "camera", quick=a.quick)), flush=True)
     print(f"   (written to {a.out / 'camera'}: camera.json, camera_errors.png)\n", flush=True)
+    for name, mod in (("abuse", abuse), ("link faults", link_faults), ("power loss", power_loss),
+                      ("watchdog", watchdog)):
+        print(f"== {name}", flush=True)
+        res = mod.run(a.out)
+        print(mod.summary(res), flush=True)
+        print(f"   (written to {a.out})\n", flush=True)
     print("== planners", flush=True)
     cmd = [sys.executable, "-m", "sur", "bench", "planners", "--out", str(a.out / "planners")]
     if a.quick:
