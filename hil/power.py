@@ -86,7 +86,9 @@ def campaign(robot, op: str, n: int, seed: int) -> Counter:
         # Bytes in flight at the reset can start a false frame in the fresh parser (a 0xFD in
         # an item's payload) that swallows up to 76 bytes of what follows: zeros complete it.
         gcs.send_raw(bytes(80))
-        gcs.run(0.02)
+        # A CLEAR_ALL still on its way at the reset reaches the rebooted robot (the runner
+        # holds bytes until the receiver is enabled) and is carried out: let it land first.
+        gcs.run(0.5)
         got = gcs.download()
         out["new" if got == new else "old" if got == old else "mixed"] += 1
     return out

@@ -100,6 +100,11 @@ class SimGcs:
                 return m.type
             self.send(item_int(m.seq, items[m.seq]))
 
+    @staticmethod
+    def tx_param_set(name: str, value: float):
+        """PARAM_SET of a robot parameter (REAL32)."""
+        return mavlink.MAVLink_param_set_message(1, 1, name.encode(), float(value), mavlink.MAV_PARAM_TYPE_REAL32)
+
     def silent_upload(self, count: int, timeout_s: float = 3.0):
         """Announces count items and never sends one: (the times of the robot's requests
         after the MISSION_COUNT, in s, and its final MISSION_ACK)."""
@@ -124,8 +129,11 @@ class SimGcs:
         assert c is not None, "no MISSION_COUNT"
         out = []
         for seq in range(c.count):
-            self.send(mavlink.MAVLink_mission_request_int_message(1, 1, seq, 0))
-            it = self.recv("MISSION_ITEM_INT", timeout_s, pred=lambda m, s=seq: m.seq == s)
+            for _ in range(3):  # the request again when the item does not come, as a GCS does
+                self.send(mavlink.MAVLink_mission_request_int_message(1, 1, seq, 0))
+                it = self.recv("MISSION_ITEM_INT", timeout_s / 3, pred=lambda m, s=seq: m.seq == s)
+                if it is not None:
+                    break
             assert it is not None, f"no MISSION_ITEM_INT {seq}"
             out.append(item_tuple(it))
         self.send(mavlink.MAVLink_mission_ack_message(1, 1, 0, 0))

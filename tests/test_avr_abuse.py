@@ -60,7 +60,9 @@ def test_random_bytes_on_every_uart_at_line_rate_leave_the_robot_serving(avr_rob
     before = robot.eeprom_read()
     r = abuse.flood(robot, SPLIT, seed=41)
     assert sum(r.fed.values()) == TOTAL
-    assert LINE_S * 0.99 <= r.sim_s <= LINE_S * 1.02, r.sim_s  # every line was kept busy at its rate
+    # Every line was kept busy at its rate; the IMU's line a little longer: the firmware takes
+    # the garbage for a factory-fresh JY901 and spends ~0.3 s of every 4 s at 9600 to set it up.
+    assert LINE_S * 0.99 <= r.sim_s <= LINE_S * 1.10, r.sim_s
     # The 50 Hz loop went on: a heartbeat a second all through.
     assert len(r.heartbeats_t) >= int(r.sim_s) - 1, (len(r.heartbeats_t), r.sim_s)
     assert max(b - a for a, b in zip(r.heartbeats_t, r.heartbeats_t[1:])) <= 1.1

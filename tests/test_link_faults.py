@@ -4,8 +4,7 @@ flipped, bytes duplicated and delayed. The filter does what its settings say; tr
 many it needed; a hopeless link fails with a clear message and a non-zero exit; no trial ever
 leaves a stored mission other than the one sent or the one before.
 
-KNOWN FIRMWARE DEFECTS (the two tests marked FIRMWARE below fail until they are fixed; a
-proposed patch is docs/holding-firmware-proposal.patch):
+FIRMWARE DEFECTS this found, fixed since (the two tests marked FIRMWARE below are their tests):
 1. the robot's MAVLink parser keeps a frame that lost a byte open across an idle line and
    completes it with the first bytes of the next frame, so the retry after a lost frame is
    lost too (each lost byte costs two frames);
@@ -34,7 +33,9 @@ from sur.link import Framer
 
 LOSSY = Faults(drop=0.01, flip=0.001)
 HOPELESS = Faults(drop=0.6)
-TUNED = dict(timeout_s=0.3, retries=15)  # what `--timeout 0.3 --retries 15` gives the CLI
+# What `--timeout 0.3 --retries 15` gives the CLI, and the robot's retry budget for a lossy
+# link (parameters MIS_RETRIES, MIS_TIMEOUT; the defaults are mavlink.io's 5 and 1.5 s).
+TUNED = dict(timeout_s=0.3, retries=15, robot_params={"MIS_RETRIES": 15, "MIS_TIMEOUT": 4.5})
 N_TRIALS = 20
 SUR = [sys.executable, "-m", "sur"]
 
@@ -101,7 +102,7 @@ def test_an_unknown_message_id_does_not_swallow_the_frames_behind_it():
 
 # ---------------------------------------------------------------- the robot's parser
 def test_a_frame_that_lost_a_byte_does_not_swallow_the_retry(robot):
-    """FIRMWARE DEFECT 1 (fails now): a ground station resends after silence; the robot must not
+    """FIRMWARE DEFECT 1 (fixed: link.c drops a frame open for LINK_GAP_MS): a ground station resends after silence; the robot must not
     complete the broken frame with the resend's bytes after the line was idle (250 ms here,
     the protocol's item timeout: a frame's own bytes come back to back)."""
     gcs = SimGcs(robot)
@@ -136,7 +137,8 @@ def test_no_trial_commits_a_mission_other_than_the_one_sent(native_robot):
 
 @pytest.mark.native
 def test_transfers_through_1pct_loss_and_bit_flips_succeed_through_retries(native_robot):
-    """FIRMWARE DEFECTS 1 and 2 (fails now: 2 of 20 succeed): see the module docstring."""
+    """FIRMWARE DEFECTS 1 and 2 (fixed: the gap, and the retry budget as parameters that a
+    lossy link raises: MIS_RETRIES 15, MIS_TIMEOUT 4.5 s): see the module docstring."""
     trials = run_trials(native_robot, N_TRIALS, LOSSY, LOSSY, seed=61, **TUNED)
     assert sum(t.ok for t in trials) == N_TRIALS, _summary(trials)
 

@@ -5,7 +5,7 @@ time, and the robot boots again and reports reset_cause 8 (watchdog) in SUR_STAT
 servo/motor outputs on this branch yet: when AvrSim.actuators() exists, check them neutral.)
 The long version (1500 sites) is bench/watchdog.py.
 
-FIRMWARE DEFECT (fails now): the watchdog runs in interrupt-and-reset mode, where (ATmega2560
+FIRMWARE DEFECT (fixed: system reset mode at 64 ms): the watchdog ran in interrupt-and-reset mode, where (ATmega2560
 datasheet, "Watchdog Timer": "Executing the corresponding interrupt vector will clear WDIE and
 WDIF automatically by hardware (the Watchdog goes to System Reset Mode)") the reset comes only
 after the WDT interrupt has run. A hang with interrupts off (inside a cli ... sei section,
@@ -44,21 +44,21 @@ def test_a_hang_anywhere_in_the_loop_is_reset_within_250_ms(avr_robot):
     hit = [r for r in results if r.reached]
     assert len(hit) >= N_SITES // 3, f"only {len(hit)} of {N_SITES} sites reached"
     assert len({r.site.function for r in hit}) >= 10
-    # Two 64 ms watchdog time-outs after the last feed; the feed is at most one loop pass
-    # before the hang: 128 ms plus that pass, far inside 250 ms.
+    # One 64 ms watchdog time-out (system reset mode) after the last feed; the feed is at most
+    # one loop pass before the hang: 64 ms less that pass, or a little more, inside 250 ms.
     reset = [r for r in hit if r.hang_to_reset_s is not None]
     worst = max(reset, key=lambda r: r.hang_to_reset_s)
     assert worst.hang_to_reset_s <= 0.250, worst
-    assert min(r.hang_to_reset_s for r in reset) >= 0.120
+    assert min(r.hang_to_reset_s for r in reset) >= 0.040
     assert [r.reset_cause for r in reset] == [WATCHDOG] * len(reset)
-    # Last (FIRMWARE DEFECT, fails now): every hang reached was reset.
+    # Last (the firmware defect, fixed): every hang reached was reset.
     never = [(hex(r.site.address), r.site.function, "after cli" if r.site.irq_off else "interrupts on")
              for r in hit if r.hang_to_reset_s is None]
     assert never == [], f"{len(never)} of {len(hit)} hangs never reset: {never[:8]}"
 
 
 def test_a_hang_with_interrupts_off_is_reset_too(avr_robot):
-    """FIRMWARE DEFECT (fails now): app_poll's prologue moves SP between `cli` and the SREG
+    """FIRMWARE DEFECT (fixed): app_poll's prologue moves SP between `cli` and the SREG
     restore; a hang there (as any hang inside an ATOMIC_BLOCK) must be reset as well."""
     sim = avr_robot
     sim.run_seconds(1.1)

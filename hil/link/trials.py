@@ -28,11 +28,17 @@ class Trial:
 
 def run_trials(robot, n: int, up: Faults | None, down: Faults | None, seed: int = 0, items: int = 30,
                timeout_s: float = mission.TIMEOUT_S, retries: int = mission.RETRIES,
-               heartbeat_timeout_s: float = 6.0) -> list[Trial]:
+               heartbeat_timeout_s: float = 6.0, robot_params: dict | None = None) -> list[Trial]:
     """n trials; heartbeat_timeout_s: 6 s (at 1 % byte loss three heartbeats in a row are
-    lost about once in 100 trials, and that is not what is measured here)."""
+    lost about once in 100 trials, and that is not what is measured here); robot_params:
+    parameters set on the robot first, over the clean link (e.g. the mission protocol's
+    retry budget, MIS_RETRIES and MIS_TIMEOUT, for a lossy link)."""
     gcs = SimGcs(robot)
     gcs.run(0.3)
+    for name, value in (robot_params or {}).items():
+        gcs.send(gcs.tx_param_set(name, value))
+        got = gcs.recv("PARAM_VALUE", timeout_s=0.5, pred=lambda m, k=name: m.param_id == k)
+        assert got is not None and abs(got.param_value - value) < 1e-6, f"the robot refused {name} = {value}"
     old = pool_points(items, seed=seed * 1000)
     assert gcs.upload(old) == 0, "the clean upload before the trials failed"
     out = []

@@ -272,6 +272,14 @@ static uint8_t do_command(app_t *a, const mavlink_command_long_t *c)
     }
 }
 
+/* What follows from the parameters, in every module that keeps a copy. */
+static void configure(app_t *a)
+{
+    ctl_configure(&a->ctl, &a->params);
+    a->mission.retries = (uint8_t)params_get(&a->params, PARAM_MIS_RETRIES);
+    a->mission.timeout_ms = (uint16_t)(params_get(&a->params, PARAM_MIS_TIMEOUT) * 1000.0f);
+}
+
 static void handle_host(app_t *a, const mavlink_message_t *msg)
 {
     switch (msg->msgid) {
@@ -328,7 +336,7 @@ static void handle_host(app_t *a, const mavlink_message_t *msg)
             send_text(a, MAV_SEVERITY_WARNING, SUR_FSTR("PARAM_SET rejected: value outside limits"));
         } else {
             (void)params_set(&a->params, (uint8_t)i, s.param_value);
-            ctl_configure(&a->ctl, &a->params);
+            configure(a);
         }
         send_param(a, (uint8_t)i); /* the value now in force */
         return;
@@ -356,6 +364,7 @@ void app_init(app_t *a)
     mission_init(&a->mission, APP_EE_MISSION);
     ctl_init(&a->ctl, &a->params, hal_millis());
     obst_init(&a->obst);
+    configure(a);
     telem_init(&a->telem);
     a->param_stream = PARAM_COUNT;
 }

@@ -14,8 +14,16 @@ bool link_recv(link_t *l, mavlink_message_t *msg)
 {
     uint8_t c;
     uint8_t budget = LINK_RX_BYTES_PER_CALL;
+    uint32_t now = hal_millis(); /* once a call: per byte it costs too much at 250000 baud */
+    bool got = false;
     while (budget-- && hal_uart_read(l->uart, &c, 1) == 1) {
         mavlink_status_t st;
+        if (!got && l->rx_st.parse_state != MAVLINK_PARSE_STATE_IDLE
+            && (uint32_t)(now - l->last_rx_ms) >= LINK_GAP_MS) {
+            l->rx_st.parse_state = MAVLINK_PARSE_STATE_IDLE; /* LINK_GAP_MS: a stale frame */
+        }
+        got = true;
+        l->last_rx_ms = now;
         uint8_t r = mavlink_frame_char_buffer(&l->rx, &l->rx_st, c, msg, &st);
         if (r == MAVLINK_FRAMING_OK) {
             return true;

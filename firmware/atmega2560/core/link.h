@@ -14,7 +14,12 @@ typedef struct {
     uint16_t bad_frames;    /* frames of known messages that failed their CRC */
     uint8_t chan;           /* MAV_CHAN_* */
     uint8_t uart;           /* HAL_UART_* */
+    uint32_t last_rx_ms;    /* when a byte was last taken */
 } link_t;
+
+/* A frame's bytes come back to back; a frame still open after LINK_GAP_MS without a byte
+ * lost one, and would swallow the next frame: it is dropped. */
+#define LINK_GAP_MS 50u
 
 void link_init(link_t *l, uint8_t chan, uint8_t uart);
 

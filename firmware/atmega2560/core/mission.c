@@ -179,6 +179,7 @@ static void on_item(mission_t *m, const params_t *p, const link_t *l, const mavl
          * again at once; it counts as a retry, so a peer stuck on the wrong item ends. */
         if (m->state == MIS_WAIT) {
             m->t_ms = now_ms - MISSION_ITEM_TIMEOUT_MS;
+            m->t_peer_ms = now_ms; /* the peer is alive: it resent its last item */
         }
         return;
     }
@@ -228,7 +229,7 @@ static void send_item(const mission_t *m, const link_t *l, const mavlink_message
 
 void mission_init(mission_t *m, uint16_t ee_base)
 {
-    *m = (mission_t){0};
+    *m = (mission_t){.retries = MISSION_RETRIES, .timeout_ms = MISSION_TIMEOUT_MS};
     mstore_init(&m->store, ee_base);
 }
 
@@ -357,10 +358,10 @@ void mission_poll(mission_t *m, const link_t *l, uint32_t now_ms)
         }
         break;
     case MIS_WAIT:
-        if ((uint32_t)(now_ms - m->t_peer_ms) >= MISSION_TIMEOUT_MS) {
+        if ((uint32_t)(now_ms - m->t_peer_ms) >= m->timeout_ms) {
             end_transfer(m, l, MAV_MISSION_OPERATION_CANCELLED);
         } else if ((uint32_t)(now_ms - m->t_ms) >= MISSION_ITEM_TIMEOUT_MS) {
-            if (m->tries > MISSION_RETRIES) {
+            if (m->tries > m->retries) {
                 end_transfer(m, l, MAV_MISSION_OPERATION_CANCELLED);
             } else if (send_request(l, m)) {
                 m->tries++;

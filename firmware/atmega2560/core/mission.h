@@ -32,6 +32,8 @@
 #include "params.h"
 
 #define MISSION_ITEM_TIMEOUT_MS 250u /* mavlink.io: item timeout */
+/* The defaults of the parameters MIS_RETRIES and MIS_TIMEOUT (mavlink.io's recommendation);
+ * a lossy link (a long cable, a radio) wants more: e.g. 15 retries and 4.5 s. */
 #define MISSION_TIMEOUT_MS 1500u     /* mavlink.io: the default timeout, for the transfer */
 #define MISSION_RETRIES 5u
 
@@ -59,6 +61,8 @@ typedef struct {
     uint8_t done_sys, done_comp;
     bool done_valid;
     bool committed;     /* set when an upload or clear committed; the app clears it */
+    uint8_t retries;    /* requests again for an item at most (MIS_RETRIES) */
+    uint16_t timeout_ms; /* the transfer's timeout (MIS_TIMEOUT) */
 } mission_t;
 
 void mission_init(mission_t *m, uint16_t ee_base);

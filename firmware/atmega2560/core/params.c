@@ -63,6 +63,8 @@ static const SUR_FLASH param_def_t defs[PARAM_COUNT] = {
     [PARAM_TEL_PRS_HZ] = {"TEL_PRS_HZ", 2.0f, 0.0f, 50.0f},
     [PARAM_TEL_CAM_HZ] = {"TEL_CAM_HZ", 10.0f, 0.0f, 50.0f},
     [PARAM_IMU_AUTOCFG] = {"IMU_AUTOCFG", 1.0f, 0.0f, 1.0f},
+    [PARAM_MIS_RETRIES] = {"MIS_RETRIES", 5.0f, 1.0f, 50.0f},
+    [PARAM_MIS_TIMEOUT] = {"MIS_TIMEOUT", 1.5f, 0.5f, 30.0f},
 };
 
 typedef char params_fit_slot[(8u + 4u * PARAM_COUNT <= PARAMS_SLOT_BYTES) ? 1 : -1];

@@ -53,11 +53,13 @@ typedef enum {
     PARAM_TEL_PRS_HZ,   /* SCALED_PRESSURE */
     PARAM_TEL_CAM_HZ,   /* ATTITUDE + LOCAL_POSITION_NED to the camera */
     PARAM_IMU_AUTOCFG,  /* 1: configure a silent JY901 (9600 -> 38400 baud, 50 Hz) */
+    PARAM_MIS_RETRIES,  /* mission upload: requests again for an item at most */
+    PARAM_MIS_TIMEOUT,  /* mission upload: the transfer's timeout, s */
     PARAM_COUNT
 } param_id_t;
 
 #define PARAM_NAME_LEN 16u
-#define PARAMS_SLOT_BYTES (8u + 4u * 48u) /* header + room for 48 values */
+#define PARAMS_SLOT_BYTES (8u + 4u * 56u) /* header + room for 56 values */
 
 typedef struct {
     float v[PARAM_COUNT];

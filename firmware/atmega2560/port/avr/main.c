@@ -37,11 +37,11 @@ static uint32_t load_step_max;
 /* The reset cause. MCUSR tells it when the application is the first code to run, but the
  * Mega's bootloader (stk500v2) reads MCUSR and clears it before it starts the application.
  * So the firmware also keeps a marker in .noinit RAM, which a reset does not clear: RUNNING
- * while it runs, WDT_HANG when the watchdog's early-warning interrupt found the loop hung,
- * REBOOT when it lets the watchdog bite on purpose. At power-on the RAM holds noise (a
- * 32-bit magic matches by chance with p = 2^-32). */
+ * while it runs, REBOOT when it lets the watchdog bite on purpose. At power-on the RAM holds noise (a
+ * 32-bit magic matches by chance with p = 2^-32). Behind a bootloader that cleared MCUSR, a
+ * reset with RUNNING in the marker was the reset pin or the watchdog after a hang: the cause
+ * then reads external | watchdog (0x0A). */
 #define MARK_RUNNING 0x52554E21UL  /* "RUN!" */
-#define MARK_WDT_HANG 0x57444721UL /* "WDG!" */
 #define MARK_REBOOT 0x52424F54UL   /* "RBOT" */
 uint8_t mcusr_at_boot __attribute__((section(".noinit")));
 volatile uint32_t reset_mark __attribute__((section(".noinit")));
@@ -61,14 +61,6 @@ void boot_early(void)
     for (uint8_t *p = &_end; p <= &__stack; p++) {
         *p = STACK_PAINT;
     }
-}
-
-/* The watchdog runs in interrupt-and-reset mode: a first time-out (the loop missed
- * its 64 ms time-out) raises this interrupt, which marks the cause; the hardware then clears WDIE,
- * and the next time-out resets. A hang with interrupts off skips the mark, not the reset. */
-ISR(WDT_vect)
-{
-    reset_mark = MARK_WDT_HANG;
 }
 
 ISR(TIMER1_OVF_vect)
@@ -128,33 +120,34 @@ static void reset_cause_init(void)
 {
     if (mcusr_at_boot & 0x0Fu) {
         reset_cause = mcusr_at_boot & 0x0Fu;
-    } else if (reset_mark == MARK_WDT_HANG || reset_mark == MARK_REBOOT) {
+    } else if (reset_mark == MARK_REBOOT) {
         reset_cause = _BV(WDRF);
     } else if (reset_mark == MARK_RUNNING) {
-        reset_cause = _BV(EXTRF);
+        reset_cause = _BV(EXTRF) | _BV(WDRF); /* the pin, or the watchdog after a hang */
     } else {
         reset_cause = _BV(PORF);
     }
     reset_mark = MARK_RUNNING;
 }
 
-/* The watchdog at 8K cycles of its 128 kHz oscillator (64 ms) in interrupt-and-reset mode
- * (see WDT_vect): a hang resets within two time-outs, 128 ms; the loop feeds it at least
- * every 20 ms. */
+/* The watchdog at 8K cycles of its 128 kHz oscillator (64 ms) in system reset mode: a hang
+ * resets within 64 ms of the last feed, with interrupts on or off; the loop feeds it at
+ * least every 20 ms. (Interrupt-and-reset mode would mark the cause from its interrupt, but
+ * the part only goes on to the reset once that interrupt has run: a hang inside a cli
+ * section would never be reset.) */
 static void watchdog_arm(void)
 {
     wdt_reset();
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE)
     {
         WDTCSR = _BV(WDCE) | _BV(WDE);
-        WDTCSR = _BV(WDIE) | _BV(WDE) | _BV(WDP1); /* 8K cycles: 64 ms */
+        WDTCSR = _BV(WDE) | _BV(WDP1); /* system reset mode, 8K cycles: 64 ms */
     }
 }
 
 static void watchdog_feed(void)
 {
     wdt_reset();
-    WDTCSR |= _BV(WDIE); /* re-arm the early warning (the hardware clears it on a time-out) */
 }
 
 void hal_request_reset(void)
