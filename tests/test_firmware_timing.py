@@ -67,5 +67,5 @@ def test_app_poll_is_timed_too_and_stays_short_during_upload_and_download(avr_ro
     polls = [d for _, d in marker_spans(marks, start=3, end=4)]
     assert len(polls) > 100
     polls.sort()
-    assert polls[len(polls) // 2] <= 3_000  # measured 2065
+    assert polls[len(polls) // 2] <= 4_000  # measured 3275 (a clock read a link_recv call)
     assert polls[-1] <= 54_400 + 20_000  # one EEPROM byte time plus a frame's handling
