@@ -45,6 +45,16 @@ def robot(request):
 
 
 @pytest.fixture
+def live_robot(robot):
+    """(robot, /dev/pts/N): a robot on each backend with USART0 on a pty, running in the
+    background paced to the wall clock, as a person's `sur` or MAVProxy meets it."""
+    port = robot.open_pty(0)
+    robot.start(pace=1.0)
+    yield robot, port
+    robot.stop()
+
+
+@pytest.fixture
 def native_robot():
     r = _powered("native")
     yield r

@@ -19,14 +19,6 @@ MAV = dialect.load()
 SUR = [sys.executable, "-m", "sur"]
 
 
-@pytest.fixture
-def live_robot(robot):
-    port = robot.open_pty(0)
-    robot.start(pace=1.0)
-    yield robot, port
-    robot.stop()
-
-
 def run_sur(*args, timeout=30):
     return subprocess.run([*SUR, *args], capture_output=True, text=True, timeout=timeout)
 

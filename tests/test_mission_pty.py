@@ -20,14 +20,6 @@ def pool_items(n: int, seed: int) -> list[wpl.MissionItem]:
     return wpl.waypoints(pool_points(n, seed))
 
 
-@pytest.fixture
-def live_robot(robot):
-    port = robot.open_pty(0)
-    robot.start(pace=1.0)
-    yield robot, port
-    robot.stop()
-
-
 def run_sur(*args, timeout=60):
     return subprocess.run([*SUR, *args], capture_output=True, text=True, timeout=timeout)
 
