@@ -453,23 +453,7 @@ static void attach_parts(struct avrs *s)
         if (s->pwm_irq[k])
             avr_irq_register_notify(s->pwm_irq[k], on_pwm_pin, s);
     }
-    /* The datasheet's calibration words with a valid CRC-4 in word 0 (version 0x0C). */
-    uint16_t prom[8] = {0x0C << 5, 34982, 36352, 20328, 22354, 26646, 26146, 0};
-    {
-        uint16_t n[8];
-        memcpy(n, prom, sizeof n);
-        n[0] &= 0x0FFF;
-        n[7] = 0;
-        uint16_t rem = 0;
-        for (int cnt = 0; cnt < 16; cnt++) {
-            rem ^= (cnt & 1) ? (uint16_t)(n[cnt >> 1] & 0x00FF) : (uint16_t)(n[cnt >> 1] >> 8);
-            for (int b = 8; b > 0; b--)
-                rem = (rem & 0x8000) ? (uint16_t)((rem << 1) ^ 0x3000) : (uint16_t)(rem << 1);
-        }
-        prom[0] = (uint16_t)(prom[0] | (((rem >> 12) & 0xF) << 12));
-    }
-    ms5837_slave_init(&s->baro, prom);
-    ms5837_slave_set_raw(&s->baro, 4958179u, 6815414u); /* the datasheet's example reading */
+    ms5837_slave_init_datasheet(&s->baro);
     static const char *names[2] = {"twi.ms5837.out", "twi.ms5837.in"};
     s->twi_irq = avr_alloc_irq(&avr->irq_pool, 0, 2, names);
     avr_irq_register_notify(s->twi_irq + 0, on_twi, s);

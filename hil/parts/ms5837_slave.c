@@ -115,3 +115,28 @@ void ms5837_slave_stop(ms5837_slave_t *s)
     s->addressed = false;
     s->in_write = false;
 }
+
+/* The PROM's CRC-4 as the factory writes it (datasheet; SENSORS.md). */
+static uint16_t factory_crc4(const uint16_t prom[8])
+{
+    uint16_t n[8];
+    memcpy(n, prom, sizeof n);
+    n[0] &= 0x0FFFu;
+    n[7] = 0;
+    uint16_t rem = 0;
+    for (int cnt = 0; cnt < 16; cnt++) {
+        rem ^= (cnt & 1) ? (uint16_t)(n[cnt >> 1] & 0x00FFu) : (uint16_t)(n[cnt >> 1] >> 8);
+        for (int b = 8; b > 0; b--) {
+            rem = (rem & 0x8000u) ? (uint16_t)((rem << 1) ^ 0x3000u) : (uint16_t)(rem << 1);
+        }
+    }
+    return (uint16_t)((rem >> 12) & 0x0Fu);
+}
+
+void ms5837_slave_init_datasheet(ms5837_slave_t *s)
+{
+    uint16_t prom[8] = {0x0C << 5, 34982, 36352, 20328, 22354, 26646, 26146, 0};
+    prom[0] = (uint16_t)(prom[0] | (factory_crc4(prom) << 12));
+    ms5837_slave_init(s, prom);
+    ms5837_slave_set_raw(s, 4958179u, 6815414u);
+}

@@ -68,6 +68,11 @@ bool ms5837_slave_write(ms5837_slave_t *s, uint8_t byte, uint64_t now_us);
 uint8_t ms5837_slave_read(ms5837_slave_t *s, uint64_t now_us);
 /* STOP: the transfer ends. */
 void ms5837_slave_stop(ms5837_slave_t *s);
+/* Power-on as a part from the factory that the datasheet describes: its calibration words
+ * C1..C6 with the CRC-4 in word 0 (version 0x0C), and its example reading as the raw D1,
+ * D2 (until the world model sets its own). The simulator's default sensor. */
+void ms5837_slave_init_datasheet(ms5837_slave_t *s);
+
 /* The conversion time of an OSR index 0..5 (256..8192), us. */
 uint32_t ms5837_slave_conversion_us(uint8_t osr_index);
 

@@ -2,7 +2,6 @@
 #include "native.h"
 #include "app.h"
 #include "hal.h"
-#include "ms5837.h"
 #include "ms5837_slave.h"
 
 #include <string.h>
@@ -118,21 +117,12 @@ static void boot(uint8_t cause, int wires)
     app_init(&app);
 }
 
-/* The datasheet's calibration words, with a valid CRC-4 in word 0 (version 0x0C). */
-static void baro_power_on(void)
-{
-    uint16_t prom[8] = {0x0C << 5, 34982, 36352, 20328, 22354, 26646, 26146, 0};
-    prom[0] = (uint16_t)(prom[0] | ((uint16_t)ms5837_crc4(prom) << 12));
-    ms5837_slave_init(&baro, prom);
-    ms5837_slave_set_raw(&baro, 4958179u, 6815414u); /* the datasheet's example reading */
-}
-
 void native_power_on(int erase)
 {
     if (erase) {
         memset(eeprom, 0xFF, sizeof eeprom);
     }
-    baro_power_on();
+    ms5837_slave_init_datasheet(&baro);
     resets = 0;
     now_ns = 0;
     boot(1u, 1);
