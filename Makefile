@@ -70,10 +70,10 @@ AVR_SRC  := $(wildcard $(FW)/port/avr/*.c)
 FW_HDR   := $(wildcard $(FW)/core/*.h $(FW)/port/avr/*.h $(FW)/*.h)
 AVR_CFLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -std=gnu99 -Os -g \
               -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes \
-              -ffunction-sections -fdata-sections -fshort-enums \
+              -ffunction-sections -fdata-sections -fshort-enums -mcall-prologues -mrelax \
               -I$(FW) -I$(FW)/core -I$(FW)/port/avr -isystem $(GEN)/c -isystem $(GEN)/c/sur \
               -idirafter /usr/include/simavr
-AVR_LDFLAGS := -mmcu=atmega2560 -Wl,--gc-sections -Wl,-Map=$(AVR_DIR)/sur.map \
+AVR_LDFLAGS := -mmcu=atmega2560 -mrelax -Wl,--gc-sections -Wl,-Map=$(AVR_DIR)/sur.map \
                -Wl,--section-start=.mmcu=0x910000 -Wl,--undefined=_mmcu
 
 $(AVR_ELF): $(CORE_SRC) $(AVR_SRC) $(FW_HDR) $(MAVGEN_C) tools/fw_size.py

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from hil.simgcs import SimGcs, expect_items, mavlink, pool_points
 
-PARAM_COUNT = 49  # firmware/atmega2560/core/params.h
+PARAM_COUNT = 56  # firmware/atmega2560/core/params.h
 STACK_PAINT = 0xC5  # the robot image paints its free RAM with this at boot
 
 

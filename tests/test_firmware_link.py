@@ -14,7 +14,7 @@ from hil.simgcs import SimGcs, mavlink
 # checked for count, type and order.
 PARAMS = {"WV_X_MIN": 0.0, "WV_X_MAX": 3.0, "WV_Y_MIN": 0.0, "WV_Y_MAX": 2.0, "WV_Z_MIN": 0.0,
           "WV_Z_MAX": 0.6, "WP_RADIUS": 0.10, "CRUISE_SPD": 0.15}
-PARAM_COUNT = 49
+PARAM_COUNT = 56
 
 
 def f32(v):

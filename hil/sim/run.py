@@ -39,6 +39,7 @@ AVOID_PARAM = "AVOID_MODE"                       # the robot parameter sim.avoid
 AVOID_CODES = {"none": 0, "timing": 1, "immediate": 2}
 POSITION_COMMANDS = {16, 17, 18, 19, 31, 82}     # NAV_WAYPOINT, LOITER_*, SPLINE_WAYPOINT
 COMPLETE_GRACE_S = 10.0
+START_RETRY_S = 5.0     # a start refused for a sensor is tried again this long
 FAULT_GRACE_S = 60.0
 DEFAULT_WP_RADIUS_M = 0.10                       # the firmware's default (README)
 HOST_TIMEOUT_S = 1.5
@@ -289,7 +290,13 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
                 host["mission_items"] = len(items)
                 arm = _command(link, mav, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
                 host["arm"] = _result_name(mav, "MAV_RESULT", arm)
+                # The sensors come up within ~2 s of power-on (the IMU is configured first):
+                # a start refused for a sensor is tried again, as the lab would, for 5 s.
                 res = _command(link, mav, mav.MAV_CMD_MISSION_START, 0.0, 0.0)
+                t_first = world.t
+                while res == mav.MAV_RESULT_DENIED and world.t - t_first < START_RETRY_S:
+                    link.recv("NO_SUCH_MESSAGE", 0.5)
+                    res = _command(link, mav, mav.MAV_CMD_MISSION_START, 0.0, 0.0)
                 host["start"] = _result_name(mav, "MAV_RESULT", res)
                 if res == mav.MAV_RESULT_ACCEPTED:
                     start_t = world.t

@@ -77,7 +77,7 @@ static void send_status(app_t *a)
     mavlink_msg_sur_status_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, hal_millis(), step,
                                      mstore_count(&a->mission.store), a->mission.current, busy, hal_stack_free(),
                                      (uint16_t)(lost > 0xFFFFu ? 0xFFFFu : lost), hal_eeprom_pending(), a->ctl.mode,
-                                     SUR_AVOID_STATE_CLEAR, hal_reset_cause());
+                                     a->ctl.avoid.state, hal_reset_cause());
     send(&a->host, &msg);
 }
 
@@ -383,6 +383,20 @@ static void send_reached(app_t *a, uint16_t seq)
     send(&a->host, &msg);
 }
 
+/* SUR_AVOIDANCE: on every change of the state, at 5 Hz while not clear, 1 Hz when clear. */
+static void send_avoidance(app_t *a)
+{
+    const avoid_t *v = &a->ctl.avoid;
+    if (!link_can_send(&a->host, MAVLINK_MSG_ID_SUR_AVOIDANCE_LEN)) {
+        return;
+    }
+    mavlink_message_t msg;
+    mavlink_msg_sur_avoidance_pack_chan(SUR_SYSID, SUR_COMPID, a->host.chan, &msg, hal_millis(), v->t_zone, v->t_left,
+                                        v->t_right, v->clearance_m, a->ctl.guide.yaw_sp, a->ctl.guide.depth_sp,
+                                        v->obst_id, v->state);
+    send(&a->host, &msg);
+}
+
 /* What the control step reported: the next item or the end (in the tick, at once). */
 static void on_events(app_t *a, uint8_t ev)
 {
@@ -413,6 +427,13 @@ static void send_events(app_t *a)
         }
         send_mission_current(a);
     }
+    if (ev & CTL_EV_SKIPPED) {
+        send_text_parts(a, MAV_SEVERITY_WARNING, SUR_FSTR("item "), a->ctl.skipped_seq,
+                        SUR_FSTR(" skipped: a static obstacle occupies it"));
+    }
+    if (ev & CTL_EV_AVOID) {
+        send_avoidance(a);
+    }
     if (ev & CTL_EV_FAULT_IMU) {
         send_text(a, MAV_SEVERITY_CRITICAL, SUR_FSTR("FAULT: IMU silent, thrusters off"));
     }
@@ -426,7 +447,7 @@ static void send_events(app_t *a)
  * table's entries in turn). */
 static void camera_watch(app_t *a, uint32_t now)
 {
-    obst_expire(&a->obst, now);
+    obst_expire(&a->obst, &a->ctl.nav, now);
     bool ok = obst_camera_ok(&a->obst, now);
     if (a->obst.seen && !ok && !a->camera_lost) {
         a->camera_lost = true;
@@ -436,6 +457,9 @@ static void camera_watch(app_t *a, uint32_t now)
         }
     } else if (ok) {
         a->camera_lost = false;
+    }
+    if (a->ticks % 10u == 7u && (a->ctl.avoid.state != SUR_AVOID_STATE_CLEAR || a->ticks % 50u == 7u)) {
+        send_avoidance(a);
     }
     if (a->ticks % 5u != 0u) {
         return;
@@ -525,7 +549,7 @@ void app_tick(app_t *a)
 {
     a->ticks++;
     uint32_t now = hal_millis();
-    on_events(a, ctl_tick(&a->ctl, &a->params, now, 1.0f / (float)APP_TICK_HZ));
+    on_events(a, ctl_tick(&a->ctl, &a->params, &a->obst, now, 1.0f / (float)APP_TICK_HZ));
     host_link_check(a, now);
     uint32_t phase = a->ticks % APP_TICK_HZ;
     if (phase == 1) {

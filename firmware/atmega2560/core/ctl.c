@@ -2,6 +2,7 @@
 #include "ctl.h"
 #include "mav.h"
 
+#include <math.h>
 #include <string.h>
 #include "fmath.h"
 
@@ -33,6 +34,14 @@ void ctl_configure(ctl_t *c, const params_t *p)
     const float dt = 1.0f / (float)CTL_TICK_HZ;
     c->nav_cfg.inv_m_eff = 1.0f / c->nav_cfg.m_eff_kg;
     c->nav_cfg.lag_gain = c->nav_cfg.tau_thrust_s > 0.0f ? dt / (c->nav_cfg.tau_thrust_s + dt) : 1.0f;
+    /* the centre may pass the work volume (where targets may lie) by the robot's radius */
+    c->avoid_cfg = (avoid_cfg_t){.mode = (uint8_t)par(p, PARAM_AVOID_MODE), .k_timing = par(p, PARAM_AVOID_K),
+                                 .k_sigma = par(p, PARAM_AVOID_KSIG), .margin_m = par(p, PARAM_AVOID_MARGIN),
+                                 .w_max = par(p, PARAM_AVOID_W_MAX), .a_max = par(p, PARAM_AVOID_A_MAX),
+                                 .hold_s = par(p, PARAM_AVOID_HOLD), .speed_mps = par(p, PARAM_CRUISE_SPD),
+                                 .x_min = par(p, PARAM_WV_X_MIN) - AVOID_R_B_M, .x_max = par(p, PARAM_WV_X_MAX) + AVOID_R_B_M,
+                                 .y_min = par(p, PARAM_WV_Y_MIN) - AVOID_R_B_M, .y_max = par(p, PARAM_WV_Y_MAX) + AVOID_R_B_M,
+                                 .z_min = par(p, PARAM_WV_Z_MIN), .z_max = par(p, PARAM_WV_Z_MAX)};
 }
 
 void ctl_init(ctl_t *c, const params_t *p, uint32_t now_ms)
@@ -40,6 +49,7 @@ void ctl_init(ctl_t *c, const params_t *p, uint32_t now_ms)
     memset(c, 0, sizeof *c);
     sense_init(&c->sense, now_ms);
     nav_init(&c->nav);
+    avoid_init(&c->avoid);
     pid_init(&c->roll, 0, 0, 0, 0, 0, 0, true);
     pid_init(&c->pitch, 0, 0, 0, 0, 0, 0, true);
     pid_init(&c->yaw, 0, 0, 0, 0, 0, 0, true);
@@ -77,6 +87,7 @@ void ctl_start(ctl_t *c, const params_t *p, const guide_item_t *item, uint16_t s
     (void)p;
     nav_reset_origin(&c->nav, &c->nav_cfg);
     reset_loops(c);
+    avoid_reset(&c->avoid);
     c->mode = SUR_MODE_MISSION;
     ctl_next(c, item, seq);
 }
@@ -85,6 +96,7 @@ void ctl_next(ctl_t *c, const guide_item_t *item, uint16_t seq)
 {
     c->seq = seq;
     guide_start(&c->guide, item, c->nav.yaw);
+    avoid_target_changed(&c->avoid);
 }
 
 void ctl_set_mode(ctl_t *c, uint8_t mode)
@@ -97,6 +109,9 @@ void ctl_set_mode(ctl_t *c, uint8_t mode)
     if (mode != SUR_MODE_MISSION && mode != SUR_MODE_HOLD) {
         reset_loops(c);
     }
+    if (mode != SUR_MODE_MISSION) {
+        avoid_reset(&c->avoid);
+    }
     c->mode = mode;
 }
 
@@ -105,7 +120,47 @@ static int sat_of(const mix_t *m, uint8_t axis)
     return (m->sat_pos >> axis) & 1u ? 1 : ((m->sat_neg >> axis) & 1u ? -1 : 0);
 }
 
-uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
+/* The guidance's speed law on a heading error: full within GUIDE_TURN, none beyond twice it. */
+static float turn_factor(float err, float turn_err)
+{
+    float ae = f_abs(err);
+    return ae <= turn_err ? 1.0f : (ae >= 2.0f * turn_err ? 0.0f : 2.0f - ae / turn_err);
+}
+
+/* The avoidance on the pitch ticks that alternate (12.5 Hz), while swimming to an item. */
+static uint8_t avoid_step(ctl_t *c, const params_t *p, const obst_table_t *obst, uint32_t now_ms, float dt_s)
+{
+    uint8_t ev = CTL_EV_NONE;
+    guide_t *g = &c->guide;
+    if (g->phase != GUIDE_GOTO) {
+        return ev;
+    }
+    if (c->phase == 1u && (c->avoid_div ^= 1u) != 0u) { /* the next is a pitch tick */
+        float dx = g->item.x - c->nav.x, dy = g->item.y - c->nav.y;
+        float dh = sqrtf(dx * dx + dy * dy);
+        float inv = dh > 1e-3f ? 1.0f / dh : 0.0f;
+        avoid_robot_t r = {.x = c->nav.x, .y = c->nav.y, .z = c->nav.z, .yaw = c->nav.yaw,
+                           .yaw_rate = c->nav.rate[2], .des_x = dx * inv, .des_y = dy * inv, .des_yaw = g->yaw_sp};
+        if (avoid_update(&c->avoid, &c->avoid_cfg, obst, &r, g->item.x, g->item.y, g->item.z, g->depth_sp, now_ms,
+                         4.0f * dt_s)) {
+            c->skipped_seq = c->seq;
+            c->skipped_by = c->avoid.occ_id;
+            ev |= CTL_EV_SKIPPED;
+        }
+        if (c->avoid.state != c->avoid_last_state) {
+            c->avoid_last_state = c->avoid.state;
+            ev |= CTL_EV_AVOID;
+        }
+    }
+    if (c->avoid.active) {
+        g->yaw_sp = c->avoid.yaw_cmd;
+        g->depth_sp = c->avoid.depth_cmd;
+        g->surge_sp = par(p, PARAM_CRUISE_SPD) * turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
+    }
+    return ev;
+}
+
+uint8_t ctl_tick(ctl_t *c, const params_t *p, const obst_table_t *obst, uint32_t now_ms, float dt_s)
 {
     uint8_t ev = CTL_EV_NONE;
     sense_t *s = &c->sense;
@@ -141,7 +196,8 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
             c->reached_seq = c->seq;
             ev |= CTL_EV_REACHED;
         }
-        if (finished) {
+        ev |= avoid_step(c, p, obst, now_ms, dt_s);
+        if (finished || (ev & CTL_EV_SKIPPED)) {
             ev |= CTL_EV_DONE; /* the app gives the next item or ends the mission */
         }
         surge_sp = c->guide.surge_sp;

@@ -9,17 +9,20 @@
  * Wrench: surge Fx = drag(v_sp) + m_eff (v_sp - u) / CTL_SPEED_TAU_S (feedforward through
  * the navigation's drag law, plus a pull towards the set speed); sway 0; Fz from the depth
  * PID plus BUOY_FF; Mx, My from the roll and pitch PIDs towards level; Mz from the yaw PID
- * (off with YAW_PID_EN 0). Yaw runs at 50 Hz, depth, roll and pitch at 25 Hz, staggered. Anti-windup: the mixer's saturation flags of each axis.
+ * (off with YAW_PID_EN 0). While the avoidance (avoid.h) manoeuvres, its heading (and depth)
+ * replace the guidance's, at the guidance's speed law. Yaw runs at 50 Hz, depth, roll and pitch at 25 Hz, staggered. Anti-windup: the mixer's saturation flags of each axis.
  */
 #ifndef SUR_CTL_H
 #define SUR_CTL_H
 
 #include <stdbool.h>
 #include <stdint.h>
+#include "avoid.h"
 #include "guide.h"
 #include "hal.h"
 #include "mix.h"
 #include "nav.h"
+#include "obst.h"
 #include "params.h"
 #include "pid.h"
 #include "sense.h"
@@ -27,13 +30,20 @@
 #define CTL_SPEED_TAU_S 1.0f
 #define CTL_TICK_HZ 50u /* the step's rate (APP_TICK_HZ) */
 
-enum { CTL_EV_NONE = 0, CTL_EV_REACHED = 1, CTL_EV_DONE = 2, CTL_EV_FAULT_IMU = 4, CTL_EV_FAULT_DEPTH = 8 };
+enum { CTL_EV_NONE = 0, CTL_EV_REACHED = 1, CTL_EV_DONE = 2, CTL_EV_FAULT_IMU = 4, CTL_EV_FAULT_DEPTH = 8,
+       CTL_EV_SKIPPED = 16, CTL_EV_AVOID = 32 };
 
 typedef struct {
     sense_t sense;
     nav_t nav;
     nav_cfg_t nav_cfg;
     guide_t guide;
+    avoid_t avoid;
+    avoid_cfg_t avoid_cfg;
+    uint8_t avoid_div;         /* the avoidance runs on every other pitch tick (12.5 Hz) */
+    uint8_t avoid_last_state;  /* for CTL_EV_AVOID: the state changed */
+    uint16_t skipped_seq;      /* the item skipped (occupied by a static obstacle) */
+    uint8_t skipped_by;        /* ... by this obstacle id */
     pid_loop_t roll, pitch, yaw, depth;
     mix_t mix;
     uint16_t pulse_us[HAL_PWM_COUNT];
@@ -64,7 +74,10 @@ void ctl_next(ctl_t *c, const guide_item_t *item, uint16_t seq);
 /* Mode changes from commands. */
 void ctl_set_mode(ctl_t *c, uint8_t mode);
 
-/* One 50 Hz step; returns CTL_EV_* bits of what happened. */
-uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s);
+/* One 50 Hz step with the camera's obstacle table; returns CTL_EV_* bits of what happened
+ * (CTL_EV_SKIPPED: the item was occupied by a static obstacle: the app goes on to the next
+ * one as if its hold were over, without MISSION_ITEM_REACHED; CTL_EV_AVOID: the avoidance
+ * state changed). */
+uint8_t ctl_tick(ctl_t *c, const params_t *p, const obst_table_t *obst, uint32_t now_ms, float dt_s);
 
 #endif /* SUR_CTL_H */

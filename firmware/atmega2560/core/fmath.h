@@ -6,6 +6,8 @@
 #define f_isnan(x) __builtin_isnan(x)
 #define f_isfinite(x) __builtin_isfinite(x)
 #define F_NAN __builtin_nanf("")
+#define F_INF __builtin_inff()
+#define F_NOINLINE __attribute__((noinline)) /* where code size matters more than a call */
 #define f_abs(x) __builtin_fabsf(x)
 
 /* atan2(y, x) to within 0.0038 rad (0.22 degrees; a servo's 1 us is 0.18 degrees), in about

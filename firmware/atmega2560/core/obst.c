@@ -59,7 +59,7 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
     }
     if (r->flags & SUR_OBSTACLE_FLAGS_LOST) {
         if (slot != NULL) {
-            slot->used = false;
+            slot->lost = true; /* obst_expire decides: in view it goes, out of view it stays */
         }
         return;
     }
@@ -86,14 +86,40 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
     slot->id = r->id;
     slot->flags = r->flags;
     slot->used = true;
+    slot->lost = false;
     t->reports++;
 }
 
-void obst_expire(obst_table_t *t, uint32_t now_ms)
+bool obst_in_view(const nav_t *n, const float p[3])
+{
+    float s, c;
+    f_sincos(n->yaw, &s, &c);
+    float dx = p[0] - n->x, dy = p[1] - n->y;
+    float bx = c * dx + s * dy, by = c * dy - s * dx; /* body x, y (level) */
+    float r2 = dx * dx + dy * dy;
+    return bx > 0.0f && f_abs(by) < OBST_VIEW_TAN * bx && r2 > OBST_VIEW_NEAR_M * OBST_VIEW_NEAR_M
+        && r2 < OBST_VIEW_FAR_M * OBST_VIEW_FAR_M;
+}
+
+void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms)
 {
     for (uint8_t i = 0; i < OBST_MAX; i++) {
-        if (t->o[i].used && (uint32_t)(now_ms - t->o[i].t_ms) > OBST_EXPIRE_MS) {
-            t->o[i].used = false;
+        obst_t *o = &t->o[i];
+        if (!o->used) {
+            continue;
+        }
+        uint32_t age = now_ms - o->t_ms;
+        if (age > OBST_KEEP_MS) {
+            o->used = false;
+            continue;
+        }
+        if (age <= OBST_EXPIRE_MS && !o->lost) {
+            continue;
+        }
+        float dt = (float)age * 0.001f;
+        const float p[3] = {o->p[0] + o->v[0] * dt, o->p[1] + o->v[1] * dt, o->p[2]};
+        if (obst_in_view(n, p)) {
+            o->used = false; /* the camera would see it if it were there */
         }
     }
 }

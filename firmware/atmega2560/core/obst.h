@@ -22,6 +22,10 @@
 #define OBST_EXPIRE_MS 1000u
 #define OBST_SILENT_MS 2000u
 #define OBST_MAX_AGE_MS 500u
+#define OBST_KEEP_MS 15000u
+#define OBST_VIEW_TAN 0.577f   /* tan 30 deg: well inside the 90 deg field of view */
+#define OBST_VIEW_NEAR_M 0.40f
+#define OBST_VIEW_FAR_M 2.50f
 
 typedef struct {
     float p[3], v[3];          /* W */
@@ -29,6 +33,7 @@ typedef struct {
     uint32_t t_ms;             /* autopilot time of its frame */
     uint8_t id, flags;
     bool used;
+    bool lost;                 /* the camera reported the track lost: kept only out of view */
 } obst_t;
 
 typedef struct {
@@ -46,8 +51,11 @@ void obst_heard(obst_table_t *t, uint32_t now_ms);
 /* One SUR_OBSTACLE report, with the navigation's present state. */
 void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *n, uint32_t now_ms);
 
-/* Drops expired entries. */
-void obst_expire(obst_table_t *t, uint32_t now_ms);
+/* Drops expired entries (the navigation's pose says which are in the camera's view). */
+void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms);
+
+/* True when the obstacle at W position p should be in the camera's view from pose n. */
+bool obst_in_view(const nav_t *n, const float p[3]);
 
 /* True when the camera talked within OBST_SILENT_MS. */
 bool obst_camera_ok(const obst_table_t *t, uint32_t now_ms);

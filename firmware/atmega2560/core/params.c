@@ -65,6 +65,13 @@ static const SUR_FLASH param_def_t defs[PARAM_COUNT] = {
     [PARAM_IMU_AUTOCFG] = {"IMU_AUTOCFG", 1.0f, 0.0f, 1.0f},
     [PARAM_MIS_RETRIES] = {"MIS_RETRIES", 5.0f, 1.0f, 50.0f},
     [PARAM_MIS_TIMEOUT] = {"MIS_TIMEOUT", 1.5f, 0.5f, 30.0f},
+    [PARAM_AVOID_MODE] = {"AVOID_MODE", 1.0f, 0.0f, 2.0f},
+    [PARAM_AVOID_K] = {"AVOID_K", 1.5f, 1.0f, 10.0f},
+    [PARAM_AVOID_KSIG] = {"AVOID_KSIG", 2.0f, 0.0f, 5.0f},
+    [PARAM_AVOID_MARGIN] = {"AVOID_MARGIN", 0.10f, 0.0f, 2.0f},
+    [PARAM_AVOID_W_MAX] = {"AVOID_W_MAX", 0.5f, 0.05f, 5.0f},
+    [PARAM_AVOID_A_MAX] = {"AVOID_A_MAX", 1.0f, 0.05f, 20.0f},
+    [PARAM_AVOID_HOLD] = {"AVOID_HOLD", 1.0f, 0.0f, 30.0f},
 };
 
 typedef char params_fit_slot[(8u + 4u * PARAM_COUNT <= PARAMS_SLOT_BYTES) ? 1 : -1];

@@ -55,6 +55,14 @@ typedef enum {
     PARAM_IMU_AUTOCFG,  /* 1: configure a silent JY901 (9600 -> 38400 baud, 50 Hz) */
     PARAM_MIS_RETRIES,  /* mission upload: requests again for an item at most */
     PARAM_MIS_TIMEOUT,  /* mission upload: the transfer's timeout, s */
+    /* obstacle avoidance (avoid.h) */
+    PARAM_AVOID_MODE,   /* 0 none, 1 timing (the paper), 2 immediate */
+    PARAM_AVOID_K,      /* timing: start when the time to the zone is AVOID_K * max(tL, tR) */
+    PARAM_AVOID_KSIG,   /* the cone is inflated by AVOID_KSIG * the obstacle's velocity sigma */
+    PARAM_AVOID_MARGIN, /* R_T: the zone's margin beyond both radii, m */
+    PARAM_AVOID_W_MAX,  /* the robot's turn rate limit, rad/s (measured on the model) */
+    PARAM_AVOID_A_MAX,  /* its angular acceleration, rad/s^2 (measured on the model) */
+    PARAM_AVOID_HOLD,   /* the end condition holds this long before the track is rejoined, s */
     PARAM_COUNT
 } param_id_t;
 

@@ -1,0 +1,398 @@
+/* avoid.c - see avoid.h. */
+#include "avoid.h"
+#include "mav.h"
+#include "pid.h"
+
+#include <math.h>
+#include <string.h>
+#include "fmath.h"
+
+/* ------------------------------------------------------------------ pure geometry */
+
+F_NOINLINE bool avoid_conflict(float px, float py, float vx, float vy, float r, float rv)
+{
+    float pv = px * vx + py * vy;
+    float p2 = px * px + py * py, r2 = r * r;
+    if (p2 <= r2) {
+        return pv > 0.0f; /* inside the zone: a conflict while closing */
+    }
+    float v2 = vx * vx + vy * vy, h2 = p2 - r2;
+    if (pv > 0.0f && pv * pv > v2 * h2) {
+        return true;
+    }
+    if (rv <= 0.0f) {
+        return false;
+    }
+    /* Distance from v to the nominal cone (apex 0, axis p, sin a = r / P) against rv: with
+     * c' = v.p, s' = |v x p|, q = sqrt(P^2 - r^2) the boundary direction is (q, r) / P in the
+     * (along, across) plane; the distance is (s' q - c' r) / P^2 where v projects onto the
+     * boundary ray, else |v|. */
+    float cr = f_abs(px * vy - py * vx), q = sqrtf(h2);
+    if (pv * q + cr * r >= 0.0f) {
+        return cr * q - pv * r <= rv * p2;
+    }
+    return v2 <= rv * rv;
+}
+
+F_NOINLINE float avoid_time_to_zone(float px, float py, float vx, float vy, float r)
+{
+    float pv = px * vx + py * vy;
+    float p2 = px * px + py * py, h2 = p2 - r * r;
+    float v2 = vx * vx + vy * vy;
+    if (h2 <= 0.0f) {
+        return 0.0f;
+    }
+    if (pv <= 0.0f || v2 <= 1e-12f) {
+        return F_INF;
+    }
+    float disc = pv * pv - v2 * h2;
+    float root = disc > 0.0f ? sqrtf(disc) : 0.0f;
+    return (pv - root) / v2;
+}
+
+F_NOINLINE bool avoid_boundary_velocity(float px, float py, float r, float rv, float ox, float oy, float s, int8_t side,
+                             float *vx, float *vy)
+{
+    float p2 = px * px + py * py;
+    if (p2 <= r * r) {
+        /* inside the zone: straight away from the obstacle, turned to the side by 90 deg at
+         * most (the boundary of a cone that has opened to a half plane) */
+        float inv = p2 > 1e-12f ? 1.0f / sqrtf(p2) : 0.0f;
+        float bx = -(float)side * py * inv, by = (float)side * px * inv; /* across p */
+        *vx = s * (bx - px * inv) * 0.70710678f;
+        *vy = s * (by - py * inv) * 0.70710678f;
+        return true;
+    }
+    float inv_p = 1.0f / sqrtf(p2);
+    float ca = sqrtf(p2 - r * r) * inv_p, sa = r * inv_p; /* cos, sin of the half angle */
+    float ux = px * inv_p, uy = py * inv_p;
+    float sg = (float)side;
+    /* boundary direction b: p's direction turned by side * a; its outward normal n: b turned
+     * by side * 90 degrees */
+    float bx = ux * ca - sg * uy * sa, by = sg * ux * sa + uy * ca;
+    float nx = -sg * by, ny = sg * bx;
+    /* V = V_O + d n + t b with d = rv + eps, |V| = s: t^2 + 2 (w.b) t + |w|^2 - s^2 = 0 */
+    float d = rv + AVOID_EPS_MPS;
+    float wx = ox + d * nx, wy = oy + d * ny;
+    float wb = wx * bx + wy * by;
+    float disc = wb * wb - (wx * wx + wy * wy) + s * s;
+    if (disc < 0.0f) {
+        return false;
+    }
+    float t = -wb + sqrtf(disc);
+    if (t < 0.0f) {
+        return false; /* only a velocity that moves away from the obstacle has this speed */
+    }
+    *vx = wx + t * bx;
+    *vy = wy + t * by;
+    return true;
+}
+
+F_NOINLINE float avoid_turn_time(float dpsi, float w0, float w_max, float a_max)
+{
+    float th = f_abs(dpsi);
+    if (th <= 0.0f) {
+        return 0.0f;
+    }
+    float w = dpsi > 0.0f ? w0 : -w0; /* the rate towards the turn */
+    if (w >= w_max) {
+        return th / w;
+    }
+    float t1 = (w_max - w) / a_max;
+    float th1 = w * t1 + 0.5f * a_max * t1 * t1;
+    if (th1 >= th) {
+        return (-w + sqrtf(w * w + 2.0f * a_max * th)) / a_max;
+    }
+    return t1 + (th - th1) / w_max;
+}
+
+/* ------------------------------------------------------------------ the update */
+
+static F_NOINLINE float heading(float y, float x) { return f_atan2(y, x); }
+
+
+typedef struct {
+    float px, py;      /* obstacle - robot, horizontal */
+    float ox, oy;      /* obstacle velocity */
+    float r, rv;       /* zone radius, velocity inflation */
+    bool in_way;       /* used and at a depth that matters */
+} geo_t;
+
+/* The worst (shortest) time to a zone of velocity (vx, vy) over the obstacles in the way,
+ * AVOID_HORIZON_S when none is in conflict within it; -1 when it leaves the work volume. */
+F_NOINLINE static float worst_time(const geo_t *g, const avoid_cfg_t *c, const avoid_robot_t *r, float vx, float vy)
+{
+    float nx = r->x + vx * AVOID_LOOK_S, ny = r->y + vy * AVOID_LOOK_S;
+    if ((nx < c->x_min && vx < 0.0f) || (nx > c->x_max && vx > 0.0f) || (ny < c->y_min && vy < 0.0f)
+        || (ny > c->y_max && vy > 0.0f)) {
+        return -1.0f;
+    }
+    float worst = AVOID_HORIZON_S;
+    for (uint8_t i = 0; i < OBST_MAX; i++) {
+        if (!g[i].in_way) {
+            continue;
+        }
+        float rx = vx - g[i].ox, ry = vy - g[i].oy;
+        if (avoid_conflict(g[i].px, g[i].py, rx, ry, g[i].r, g[i].rv)) {
+            float tz = avoid_time_to_zone(g[i].px, g[i].py, rx, ry, g[i].r);
+            if (tz < worst) {
+                worst = tz;
+            }
+        }
+    }
+    return worst;
+}
+
+void avoid_init(avoid_t *a)
+{
+    memset(a, 0, sizeof *a);
+    a->obst_id = 0xFFu;
+    a->t_zone = a->t_left = a->t_right = F_INF;
+    a->clearance_m = F_INF;
+}
+
+void avoid_reset(avoid_t *a)
+{
+    uint16_t n = a->manoeuvres;
+    avoid_init(a);
+    a->manoeuvres = n;
+}
+
+void avoid_target_changed(avoid_t *a)
+{
+    a->t_occ_s = 0.0f;
+}
+
+static void end_manoeuvre(avoid_t *a)
+{
+    a->active = false;
+    a->side = 0;
+    a->state = SUR_AVOID_STATE_CLEAR;
+    a->t_end_s = 0.0f;
+}
+
+bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,
+                  float ty, float tz, float depth_des, uint32_t now_ms, float dt_s)
+{
+    if (c->mode == AVOID_MODE_NONE) {
+        end_manoeuvre(a);
+        a->t_occ_s = 0.0f;
+        return false;
+    }
+    geo_t g[OBST_MAX];
+    const float s = c->speed_mps;
+    const float dvx = s * r->des_x, dvy = s * r->des_y; /* the desired velocity */
+    int8_t prim = -1;
+    uint8_t conflicts = 0;
+    float prim_t = AVOID_HORIZON_S, near_p2 = F_INF;
+    bool occupied = false;
+    uint8_t occ_id = 0xFFu;
+    for (uint8_t i = 0; i < OBST_MAX; i++) {
+        const obst_t *o = &t->o[i];
+        g[i].in_way = false;
+        if (!o->used) {
+            continue;
+        }
+        float age = (float)(uint32_t)(now_ms - o->t_ms) * 0.001f;
+        if (age > OBST_KEEP_MS * 0.001f) {
+            age = OBST_KEEP_MS * 0.001f;
+        }
+        float ox = o->p[0] + o->v[0] * age, oy = o->p[1] + o->v[1] * age;
+        float gap = AVOID_R_B_M + o->half_height_m + c->margin_m;
+        float zr = c->margin_m + AVOID_R_B_M + o->radius_m;
+        /* a static obstacle on the current target */
+        if (o->v[0] * o->v[0] + o->v[1] * o->v[1] < AVOID_STATIC_MPS * AVOID_STATIC_MPS) {
+            float ex = tx - ox, ey = ty - oy;
+            if (ex * ex + ey * ey < zr * zr && f_abs(tz - o->p[2]) < gap) {
+                occupied = true;
+                occ_id = o->id;
+            }
+        }
+        if (f_abs(r->z - o->p[2]) >= gap) {
+            continue; /* over or under it */
+        }
+        g[i] = (geo_t){.px = ox - r->x, .py = oy - r->y, .ox = o->v[0], .oy = o->v[1],
+                       .r = zr + o->sigma_pos_m + o->sigma_vel_mps * age, .rv = c->k_sigma * o->sigma_vel_mps, .in_way = true};
+        float p2 = g[i].px * g[i].px + g[i].py * g[i].py;
+        if (p2 < near_p2) {
+            near_p2 = p2;
+            a->clearance_m = sqrtf(p2) - o->radius_m - AVOID_R_B_M;
+        }
+        float rx = dvx - g[i].ox, ry = dvy - g[i].oy;
+        if (avoid_conflict(g[i].px, g[i].py, rx, ry, g[i].r, g[i].rv)) {
+            float tzone = avoid_time_to_zone(g[i].px, g[i].py, rx, ry, g[i].r);
+            if (tzone < AVOID_HORIZON_S) {
+                conflicts |= (uint8_t)(1u << i);
+            }
+            if (tzone < prim_t) {
+                prim_t = tzone;
+                prim = (int8_t)i;
+            }
+        }
+    }
+    if (near_p2 == F_INF) {
+        a->clearance_m = F_INF;
+    }
+    a->t_zone = prim >= 0 ? prim_t : F_INF;
+
+    /* the occupied target, confirmed for AVOID_SKIP_S */
+    bool skip = false;
+    if (occupied) {
+        a->t_occ_s += dt_s;
+        if (a->t_occ_s >= AVOID_SKIP_S) {
+            a->occ_id = occ_id;
+            a->t_occ_s = 0.0f;
+            skip = true;
+        }
+    } else {
+        a->t_occ_s = 0.0f;
+    }
+
+    if (prim < 0) {
+        a->t_left = a->t_right = F_INF;
+        if (a->active) {
+            a->t_end_s += dt_s; /* eq 9: the desired velocity is out of every cone */
+            if (a->t_end_s >= c->hold_s) {
+                end_manoeuvre(a);
+            }
+        } else {
+            a->state = SUR_AVOID_STATE_CLEAR;
+            a->obst_id = 0xFFu;
+        }
+        return skip;
+    }
+    const geo_t *pg = &g[prim];
+    /* the obstacle recedes: on the desired course the gap opens (the inflation alone keeps
+     * the conflict) */
+    if (a->active) {
+        float rx = dvx - pg->ox, ry = dvy - pg->oy;
+        float p2 = pg->px * pg->px + pg->py * pg->py;
+        if (pg->px * rx + pg->py * ry < 0.0f && p2 > pg->r * pg->r) {
+            a->t_end_s += dt_s;
+            if (a->t_end_s >= c->hold_s) {
+                end_manoeuvre(a);
+                return skip;
+            }
+        } else {
+            a->t_end_s = 0.0f;
+        }
+    } else {
+        a->t_end_s = 0.0f;
+    }
+
+    /* escape headings: both boundaries of every obstacle in conflict with the desired
+     * velocity (the primary's first: its turn times are t_L, t_R), each tested against all
+     * obstacles (the union of the cones) and the work volume */
+    const float des_yaw = r->des_yaw;
+    float best_yaw = r->yaw, best_t = -2.0f, best_dev = F_INF;
+    int8_t best_side = 0;
+    float tl = F_INF, trr = F_INF;
+    for (uint8_t k = 0; k < OBST_MAX; k++) {
+        uint8_t i = (uint8_t)((prim + k) % OBST_MAX);
+        if (!(conflicts & (1u << i))) {
+            continue;
+        }
+        const geo_t *gi = &g[i];
+        for (int8_t sd = -1; sd <= 1; sd += 2) {
+            float vx, vy;
+            if (!avoid_boundary_velocity(gi->px, gi->py, gi->r, gi->rv, gi->ox, gi->oy, s, sd, &vx, &vy)) {
+                continue;
+            }
+            float yaw = heading(vy, vx);
+            if (k == 0) {
+                float tt = avoid_turn_time(pid_wrap_pi(yaw - r->yaw), r->yaw_rate, c->w_max, c->a_max);
+                if (sd < 0) {
+                    tl = tt;
+                } else {
+                    trr = tt;
+                }
+            }
+            float wt = worst_time(g, c, r, vx, vy);
+            float dv = pid_wrap_pi(yaw - des_yaw);
+            float dev = f_abs(dv);
+            int8_t side = dv >= 0.0f ? 1 : -1;
+            /* hysteresis: the side in use (of the desired course) is kept while it is free */
+            if (a->active && side == a->side && wt >= AVOID_HORIZON_S) {
+                dev -= AVOID_SIDE_HYST_RAD;
+            }
+            bool better = (wt >= AVOID_HORIZON_S && best_t < AVOID_HORIZON_S) /* free beats blocked */
+                       || (wt >= AVOID_HORIZON_S && dev < best_dev)            /* the nearer free one */
+                       || (best_t < AVOID_HORIZON_S && wt > best_t);           /* the least bad */
+            if (better) {
+                best_t = wt;
+                best_dev = dev;
+                best_yaw = yaw;
+                best_side = side;
+            }
+        }
+    }
+    a->t_left = tl;
+    a->t_right = trr;
+    float tmax = 0.0f;
+    if (f_isfinite(tl)) {
+        tmax = tl;
+    }
+    if (f_isfinite(trr) && trr > tmax) {
+        tmax = trr;
+    }
+    float p2 = pg->px * pg->px + pg->py * pg->py;
+    bool inside = p2 <= pg->r * pg->r;
+    uint8_t zone;
+    if (inside || prim_t <= tmax) {
+        zone = SUR_AVOID_STATE_EMERGENCY;
+    } else if (c->mode == AVOID_MODE_IMMEDIATE || prim_t <= c->k_timing * tmax) {
+        zone = SUR_AVOID_STATE_AVOID;
+    } else {
+        zone = SUR_AVOID_STATE_WATCH;
+    }
+    if (zone == SUR_AVOID_STATE_WATCH && !a->active) {
+        a->state = zone;
+        a->obst_id = t->o[prim].id;
+        a->obst_idx = (uint8_t)prim;
+        return skip;
+    }
+    if (!a->active) {
+        a->manoeuvres++;
+        /* depth change (eqs 4-6): over or under, when it is quicker than the shorter turn
+         * and done before the zone */
+        const obst_t *o = &t->o[prim];
+        float need = AVOID_R_B_M + o->half_height_m + c->margin_m;
+        float up = o->p[2] - need, down = o->p[2] + need;
+        float tmin = tl < trr ? tl : trr;
+        float best_z = F_NAN, best_tv = F_INF;
+        if (up >= c->z_min) {
+            best_z = up;
+            best_tv = f_abs(r->z - up) * (1.0f / AVOID_V_DIVE);
+        }
+        if (down <= c->z_max && f_abs(r->z - down) * (1.0f / AVOID_V_DIVE) < best_tv) {
+            best_z = down;
+            best_tv = f_abs(r->z - down) * (1.0f / AVOID_V_DIVE);
+        }
+        if (f_isfinite(best_z) && best_tv < tmin && best_tv < prim_t) {
+            a->active = true;
+            a->state = SUR_AVOID_STATE_DEPTH;
+            a->depth_cmd = best_z;
+            a->yaw_cmd = des_yaw;
+            a->side = 0;
+            a->obst_id = o->id;
+            a->obst_idx = (uint8_t)prim;
+            return skip;
+        }
+    }
+    if (a->state == SUR_AVOID_STATE_DEPTH && a->active) {
+        a->yaw_cmd = des_yaw; /* hold the course, keep the depth */
+        return skip;
+    }
+    if (best_side == 0) { /* no boundary reachable at this speed: away from the obstacle */
+        best_yaw = heading(-pg->py, -pg->px);
+        best_side = a->side != 0 ? a->side : 1;
+    }
+    a->active = true;
+    a->state = zone == SUR_AVOID_STATE_EMERGENCY ? SUR_AVOID_STATE_EMERGENCY : SUR_AVOID_STATE_AVOID;
+    a->side = best_side;
+    a->yaw_cmd = best_yaw;
+    a->depth_cmd = depth_des;
+    a->obst_id = t->o[prim].id;
+    a->obst_idx = (uint8_t)prim;
+    return skip;
+}

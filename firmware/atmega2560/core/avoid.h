@@ -1,0 +1,130 @@
+/*
+ * avoid.h - velocity-obstacle avoidance with the paper's "time of obstacle avoiding"
+ * (section 3; DESIGN.md "The method, where the paper is unclear"), in the horizontal plane of
+ * W, for every obstacle of the camera's table (obst.h).
+ *
+ * Geometry, per obstacle (its position extrapolated to now with its velocity):
+ *   p   = obstacle centre - robot centre (horizontal), P = |p|
+ *   R_a = R_B + R_O + R_T + sigma_pos           (the expanded zone; R_T = AVOID_MARGIN)
+ *   V_R = V - V_O                                 (a robot velocity V against the obstacle's)
+ *   conflict (the relative-velocity RAY enters the zone, eqs 1-3, no trigonometry):
+ *       p.V_R > 0  and  (p.V_R)^2 > |V_R|^2 (P^2 - R_a^2)
+ *   the uncertain velocity inflates the cone by a disc of radius r_v = AVOID_KSIG * sigma_vel
+ *   in velocity space (a Minkowski sum): V_R conflicts when its distance to the nominal cone
+ *   is at most r_v (one square root).
+ *   An obstacle whose vertical extent, grown by R_B + R_T, does not reach the robot's depth
+ *   is not in the way (the depth sensor's z against the table's z and half height).
+ * Escape headings: the two velocities of the robot's speed whose relative velocity lies on
+ * the inflated cone's left / right boundary (a line-circle intersection); their headings
+ * (one atan2 each) and the turn times t_L, t_R (eq 7-9): the time a turn with the robot's
+ * rate limit AVOID_W_MAX and angular acceleration AVOID_A_MAX, from its present heading and
+ * rate, takes to reach the heading (closed form: accelerate, then turn at the limit).
+ * Zones and timing (the desired velocity: the guidance's line of sight at CRUISE_SPD):
+ *   safe        no conflict, or the zone further than AVOID_HORIZON_S away: ignored;
+ *   watch       in conflict, time to the zone t_zone > AVOID_K * max(t_L, t_R): not yet;
+ *   avoid       conventional zone, t_zone <= AVOID_K * max(t_L, t_R) (AVOID_MODE 1), or any
+ *               conflict (AVOID_MODE 2, immediate): steer to the chosen boundary heading;
+ *   emergency   t_zone <= max(t_L, t_R), or inside the zone and closing: the same, at once.
+ * Side: the boundary nearer the desired heading, chosen when the manoeuvre starts and kept
+ * (noise in the obstacle's velocity cannot flip it) until it ends or stops being feasible.
+ * Several obstacles: every boundary heading of every obstacle in conflict is a candidate,
+ * tested against all obstacles (the union of the cones) and against the work volume ahead;
+ * the free one nearest the desired heading wins, or, when none is free, the one whose worst
+ * time to a zone is the longest (the least bad).
+ * End (eq 9): the desired velocity is out of every (inflated) cone, or the obstacle recedes,
+ * for AVOID_HOLD seconds: the guidance's line of sight takes over again (the planned track
+ * to the target). The inflated cone is used for the end too: ending on the nominal cone
+ * would start the manoeuvre again at once.
+ * Depth change (eqs 4-6): over or under the obstacle with a vertical clearance of
+ * R_B + half height + R_T inside the work volume, when that takes less time at the dive rate
+ * AVOID_V_DIVE than the shorter turn and less than the time to the zone (cylinders from the
+ * surface to the floor never allow it).
+ * Occupied target: a static obstacle (speed below AVOID_STATIC_MPS) whose expanded zone
+ * holds the current target, seen so for AVOID_SKIP_S: the target is skipped.
+ *
+ * Cost: the update runs at 12.5 Hz (every 4th step, on the odd steps that have no depth or
+ * roll loop); the conflict tests cost one square root per obstacle, the headings and turn
+ * times are computed only while an obstacle is in conflict.
+ */
+#ifndef SUR_AVOID_H
+#define SUR_AVOID_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "obst.h"
+
+#define AVOID_R_B_M 0.27f        /* the robot's collision radius (DESIGN.md) */
+#define AVOID_HORIZON_S 20.0f    /* beyond this time to the zone an obstacle is safe */
+#define AVOID_V_DIVE 0.10f       /* m/s, the rate of a depth change */
+#define AVOID_STATIC_MPS 0.03f   /* slower than this an obstacle counts as static */
+#define AVOID_SKIP_S 1.0f        /* an occupied target is confirmed for this long */
+#define AVOID_LOOK_S 2.0f        /* a candidate velocity must keep the robot in the volume this long */
+#define AVOID_EPS_MPS 0.01f      /* a boundary velocity is aimed this far outside the cone */
+#define AVOID_SIDE_HYST_RAD 0.35f /* the side in use wins unless the other is this much nearer */
+
+enum { AVOID_MODE_NONE = 0, AVOID_MODE_TIMING = 1, AVOID_MODE_IMMEDIATE = 2 };
+
+typedef struct {
+    uint8_t mode;                /* AVOID_MODE_* */
+    float k_timing;              /* AVOID_K (> 1) */
+    float k_sigma;               /* AVOID_KSIG */
+    float margin_m;              /* R_T: AVOID_MARGIN */
+    float w_max, a_max;          /* AVOID_W_MAX rad/s, AVOID_A_MAX rad/s^2 */
+    float hold_s;                /* AVOID_HOLD */
+    float speed_mps;             /* CRUISE_SPD */
+    float x_min, x_max, y_min, y_max, z_min, z_max; /* the work volume (of the centre) */
+} avoid_cfg_t;
+
+/* The robot now, in W. */
+typedef struct {
+    float x, y, z, yaw, yaw_rate;
+    float des_x, des_y, des_yaw; /* the desired course (line of sight): unit vector, heading */
+} avoid_robot_t;
+
+typedef struct {
+    uint8_t state;               /* SUR_AVOID_STATE */
+    int8_t side;                 /* +1 right (towards +yaw), -1 left, 0 none */
+    uint8_t obst_id;             /* the camera's id of the obstacle decided on (0xFF none) */
+    uint8_t obst_idx;            /* its table index */
+    bool active;                 /* overriding the guidance (avoid, emergency, depth) */
+    float t_zone, t_left, t_right, clearance_m;
+    float yaw_cmd, depth_cmd;    /* the commands while active */
+    float t_end_s;               /* how long the end condition has held */
+    float t_occ_s;               /* how long the current target has been seen occupied */
+    uint8_t occ_id;              /* the obstacle occupying it */
+    uint16_t manoeuvres;         /* manoeuvres started since init */
+} avoid_t;
+
+void avoid_init(avoid_t *a);
+
+/* The conflict test: relative position p (obstacle minus robot), relative velocity v (robot
+ * minus obstacle), zone radius r, velocity inflation rv. */
+bool avoid_conflict(float px, float py, float vx, float vy, float r, float rv);
+
+/* Time until |p - v t| = r along the relative velocity (the time of closest approach when
+ * the nominal ray misses: only the inflation made it a conflict); 0 inside the zone. */
+float avoid_time_to_zone(float px, float py, float vx, float vy, float r);
+
+/* The robot velocity of speed s whose relative velocity lies on the side's boundary of the
+ * cone (p, r) inflated by rv, against an obstacle moving at (ox, oy). False when the speed
+ * cannot get there (the obstacle is too fast on that side). */
+bool avoid_boundary_velocity(float px, float py, float r, float rv, float ox, float oy, float s, int8_t side,
+                             float *vx, float *vy);
+
+/* Time for a turn through dpsi (rad, signed) from rate w0 with rate limit w_max and
+ * angular acceleration a_max (closed form of eq 7's heading theta0 + w0 t + a t^2 / 2). */
+float avoid_turn_time(float dpsi, float w0, float w_max, float a_max);
+
+/* One update (dt_s since the last). Returns true when the current target (tx, ty, tz) is
+ * occupied by a static obstacle and was confirmed so: the caller skips it (a->occ_id says
+ * by which obstacle) and calls avoid_target_changed. */
+bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,
+                  float ty, float tz, float depth_des, uint32_t now_ms, float dt_s);
+
+/* A new target (or a new mission): the occupancy check starts again. */
+void avoid_target_changed(avoid_t *a);
+
+/* Ends any manoeuvre (the mission stopped). */
+void avoid_reset(avoid_t *a);
+
+#endif /* SUR_AVOID_H */
