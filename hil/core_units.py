@@ -1,4 +1,4 @@
-"""The firmware core's pure modules (JY901 parser, MS5837 arithmetic, PID, mixer) through
+"""The firmware core's pure modules (JY901 parser, MS5837 arithmetic, PID, mixer, avoidance) through
 cffi, for unit and property tests: the same objects as the native build (its static library
 build/native/libsurfw.a, the core compiled with the robot's warning flags), called directly.
 
@@ -55,6 +55,43 @@ int mix_init(mix_t *x, float t_max_n);
 void mix_frame(uint8_t i, mix_unit_t *u);
 void mix_update(mix_t *x, const float wrench[6], uint16_t pulse_us[8]);
 void mix_neutral(mix_t *x, uint16_t pulse_us[8]);
+
+bool avoid_conflict(float px, float py, float vx, float vy, float r, float rv);
+float avoid_time_to_zone(float px, float py, float vx, float vy, float r);
+bool avoid_boundary_velocity(float px, float py, float r, float rv, float ox, float oy, float s, int8_t side,
+                             float *vx, float *vy);
+float avoid_turn_time(float dpsi, float w0, float w_max, float a_max);
+typedef struct {
+    float p[3], v[3];
+    float radius_m, half_height_m, sigma_pos_m, sigma_vel_mps;
+    uint32_t t_ms;
+    uint8_t id, flags;
+    bool used;
+    bool lost;
+} obst_t;
+typedef struct { obst_t o[4]; ...; } obst_table_t;
+typedef struct {
+    uint8_t mode;
+    float k_timing, k_sigma, margin_m, w_max, a_max, hold_s, speed_mps;
+    float x_min, x_max, y_min, y_max, z_min, z_max;
+} avoid_cfg_t;
+typedef struct { float x, y, z, yaw, yaw_rate; float des_x, des_y, des_yaw; } avoid_robot_t;
+typedef struct {
+    uint8_t state;
+    int8_t side;
+    uint8_t obst_id, obst_idx;
+    bool active;
+    float t_zone, t_left, t_right, clearance_m;
+    float yaw_cmd, depth_cmd;
+    float t_end_s, t_occ_s;
+    uint8_t occ_id;
+    uint16_t manoeuvres;
+    uint8_t flips;
+} avoid_t;
+void avoid_init(avoid_t *a);
+bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,
+                  float ty, float tz, float depth_des, uint32_t now_ms, float dt_s);
+void obst_init(obst_table_t *t);
 """
 
 _mod = None
@@ -77,8 +114,11 @@ def load():
         ffi = FFI()
         ffi.cdef(CDEF)
         core = native_build.FW / "core"
-        ffi.set_source(name, '#include "jy901.h"\n#include "ms5837.h"\n#include "pid.h"\n#include "mix.h"\n',
-                       include_dirs=[str(native_build.FW), str(core)], extra_objects=[str(lib)],
+        ffi.set_source(name, '#include "jy901.h"\n#include "ms5837.h"\n#include "pid.h"\n#include "mix.h"\n'
+                             '#include "avoid.h"\n',
+                       include_dirs=[str(native_build.FW), str(core), str(native_build.FW / "port" / "native"),
+                                     str(native_build.GEN / "c"), str(native_build.GEN / "c" / "sur")],
+                       extra_objects=[str(lib)],
                        extra_compile_args=v["cflags"], extra_link_args=v["ldflags"] + ["-lm"])
         for old in built:
             old.unlink()

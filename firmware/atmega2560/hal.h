@@ -134,6 +134,13 @@ void hal_request_reset(void);
 /* Stack bytes never touched since boot (paint high-water); 0 where not measured. */
 uint16_t hal_stack_free(void);
 
+/* A marker for cycle measurements: the AVR port writes it to GPIOR0 (the simulator records
+ * every write with its cycle; the port itself writes 1/2 around each step, 3/4 around each
+ * app_poll); elsewhere it does nothing. */
+#define HAL_TRACE_AVOID_BEGIN 5u
+#define HAL_TRACE_AVOID_END 6u
+void hal_trace(uint8_t mark);
+
 /* CPU use over the last completed second: busy time per mille and the longest core step in
  * CPU cycles (0 where not measured). */
 void hal_cpu_load(uint16_t *busy_permille, uint32_t *step_cycles_max);

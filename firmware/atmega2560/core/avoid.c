@@ -284,8 +284,9 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
      * velocity (the primary's first: its turn times are t_L, t_R), each tested against all
      * obstacles (the union of the cones) and the work volume */
     const float des_yaw = r->des_yaw;
-    float best_yaw = r->yaw, best_t = -2.0f, best_dev = F_INF;
-    int8_t best_side = 0;
+    /* per side of the desired course (0 left, 1 right): the best candidate, a free one
+     * (outside every cone) nearest the course, else the least bad */
+    float s_yaw[2] = {0.0f, 0.0f}, s_t[2] = {-2.0f, -2.0f}, s_dev[2] = {F_INF, F_INF};
     float tl = F_INF, trr = F_INF;
     for (uint8_t k = 0; k < OBST_MAX; k++) {
         uint8_t i = (uint8_t)((prim + k) % OBST_MAX);
@@ -310,21 +311,47 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
             float wt = worst_time(g, c, r, vx, vy);
             float dv = pid_wrap_pi(yaw - des_yaw);
             float dev = f_abs(dv);
-            int8_t side = dv >= 0.0f ? 1 : -1;
-            /* hysteresis: the side in use (of the desired course) is kept while it is free */
-            if (a->active && side == a->side && wt >= AVOID_HORIZON_S) {
-                dev -= AVOID_SIDE_HYST_RAD;
-            }
-            bool better = (wt >= AVOID_HORIZON_S && best_t < AVOID_HORIZON_S) /* free beats blocked */
-                       || (wt >= AVOID_HORIZON_S && dev < best_dev)            /* the nearer free one */
-                       || (best_t < AVOID_HORIZON_S && wt > best_t);           /* the least bad */
-            if (better) {
-                best_t = wt;
-                best_dev = dev;
-                best_yaw = yaw;
-                best_side = side;
+            uint8_t j = dv >= 0.0f ? 1u : 0u;
+            bool free_ = wt >= AVOID_HORIZON_S, was_free = s_t[j] >= AVOID_HORIZON_S;
+            if ((free_ && (!was_free || dev < s_dev[j])) || (!free_ && !was_free && wt > s_t[j])) {
+                s_yaw[j] = yaw;
+                s_t[j] = wt;
+                s_dev[j] = dev;
             }
         }
+    }
+    bool f0 = s_t[0] >= AVOID_HORIZON_S, f1 = s_t[1] >= AVOID_HORIZON_S;
+    int8_t want; /* the side this update alone would take */
+    if (f0 != f1) {
+        want = f1 ? 1 : -1;
+    } else if (f0) {
+        want = s_dev[1] < s_dev[0] ? 1 : -1;
+    } else if (s_t[0] > -2.0f || s_t[1] > -2.0f) {
+        want = s_t[1] > s_t[0] ? 1 : -1; /* the least bad */
+    } else {
+        want = 0; /* no boundary reachable at this speed */
+    }
+    /* hysteresis: a manoeuvre keeps its side unless that side is blocked while the other is
+     * free for AVOID_FLIP_N updates in a row */
+    int8_t best_side = want;
+    if (a->active && a->side != 0 && want != 0 && want != a->side) {
+        uint8_t jc = a->side > 0 ? 1u : 0u, jw = want > 0 ? 1u : 0u;
+        bool forced = s_t[jc] < AVOID_HORIZON_S && s_t[jw] >= AVOID_HORIZON_S;
+        if (forced && ++a->flips >= AVOID_FLIP_N) {
+            a->flips = 0;
+        } else {
+            best_side = a->side;
+            if (!forced) {
+                a->flips = 0;
+            }
+        }
+    } else {
+        a->flips = 0;
+    }
+    float best_yaw = r->yaw;
+    if (best_side != 0) {
+        uint8_t jb = best_side > 0 ? 1u : 0u;
+        best_yaw = s_t[jb] > -2.0f ? s_yaw[jb] : a->yaw_cmd; /* none on the kept side now: as before */
     }
     a->t_left = tl;
     a->t_right = trr;

@@ -26,7 +26,8 @@
  *               conflict (AVOID_MODE 2, immediate): steer to the chosen boundary heading;
  *   emergency   t_zone <= max(t_L, t_R), or inside the zone and closing: the same, at once.
  * Side: the boundary nearer the desired heading, chosen when the manoeuvre starts and kept
- * (noise in the obstacle's velocity cannot flip it) until it ends or stops being feasible.
+ * (noise in the obstacle's velocity cannot flip it) until it ends, unless it is blocked
+ * while the other is free for AVOID_FLIP_N updates in a row.
  * Several obstacles: every boundary heading of every obstacle in conflict is a candidate,
  * tested against all obstacles (the union of the cones) and against the work volume ahead;
  * the free one nearest the desired heading wins, or, when none is free, the one whose worst
@@ -60,7 +61,7 @@
 #define AVOID_SKIP_S 1.0f        /* an occupied target is confirmed for this long */
 #define AVOID_LOOK_S 2.0f        /* a candidate velocity must keep the robot in the volume this long */
 #define AVOID_EPS_MPS 0.01f      /* a boundary velocity is aimed this far outside the cone */
-#define AVOID_SIDE_HYST_RAD 0.35f /* the side in use wins unless the other is this much nearer */
+#define AVOID_FLIP_N 3u           /* ... or it is blocked and the other free for this many updates */
 
 enum { AVOID_MODE_NONE = 0, AVOID_MODE_TIMING = 1, AVOID_MODE_IMMEDIATE = 2 };
 
@@ -93,6 +94,7 @@ typedef struct {
     float t_occ_s;               /* how long the current target has been seen occupied */
     uint8_t occ_id;              /* the obstacle occupying it */
     uint16_t manoeuvres;         /* manoeuvres started since init */
+    uint8_t flips;               /* updates in a row that wanted the other side */
 } avoid_t;
 
 void avoid_init(avoid_t *a);

@@ -127,40 +127,58 @@ static float turn_factor(float err, float turn_err)
     return ae <= turn_err ? 1.0f : (ae >= 2.0f * turn_err ? 0.0f : 2.0f - ae / turn_err);
 }
 
-/* The avoidance on the pitch ticks that alternate (12.5 Hz), while swimming to an item. */
-static uint8_t avoid_step(ctl_t *c, const params_t *p, const obst_table_t *obst, uint32_t now_ms, float dt_s)
+/* Every 4th step (12.5 Hz) asks for an avoidance update, which app_poll runs between steps
+ * (ctl_avoid); each step applies its present commands while it manoeuvres. */
+static void avoid_apply(ctl_t *c, const params_t *p)
 {
-    uint8_t ev = CTL_EV_NONE;
     guide_t *g = &c->guide;
     if (g->phase != GUIDE_GOTO) {
-        return ev;
+        return;
     }
-    if (c->phase == 1u && (c->avoid_div ^= 1u) != 0u) { /* the next is a pitch tick */
-        float dx = g->item.x - c->nav.x, dy = g->item.y - c->nav.y;
-        float dh = sqrtf(dx * dx + dy * dy);
-        float inv = dh > 1e-3f ? 1.0f / dh : 0.0f;
-        avoid_robot_t r = {.x = c->nav.x, .y = c->nav.y, .z = c->nav.z, .yaw = c->nav.yaw,
-                           .yaw_rate = c->nav.rate[2], .des_x = dx * inv, .des_y = dy * inv, .des_yaw = g->yaw_sp};
-        if (avoid_update(&c->avoid, &c->avoid_cfg, obst, &r, g->item.x, g->item.y, g->item.z, g->depth_sp, now_ms,
-                         4.0f * dt_s)) {
-            c->skipped_seq = c->seq;
-            c->skipped_by = c->avoid.occ_id;
-            ev |= CTL_EV_SKIPPED;
-        }
-        if (c->avoid.state != c->avoid_last_state) {
-            c->avoid_last_state = c->avoid.state;
-            ev |= CTL_EV_AVOID;
-        }
+    if ((++c->avoid_div & 3u) == 0u) {
+        c->avoid_due = true;
     }
     if (c->avoid.active) {
         g->yaw_sp = c->avoid.yaw_cmd;
         g->depth_sp = c->avoid.depth_cmd;
         g->surge_sp = par(p, PARAM_CRUISE_SPD) * turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
     }
+}
+
+uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms)
+{
+    uint8_t ev = CTL_EV_NONE;
+    if (!c->avoid_due) {
+        return ev;
+    }
+    c->avoid_due = false;
+    guide_t *g = &c->guide;
+    if (c->mode != SUR_MODE_MISSION || g->phase != GUIDE_GOTO) {
+        return ev;
+    }
+    float dt = (float)(uint32_t)(now_ms - c->avoid_ms) * 0.001f;
+    c->avoid_ms = now_ms;
+    if (dt > 0.5f) {
+        dt = 0.5f; /* the first update after a pause */
+    }
+    float dx = g->item.x - c->nav.x, dy = g->item.y - c->nav.y;
+    float dh = sqrtf(dx * dx + dy * dy);
+    float inv = dh > 1e-3f ? 1.0f / dh : 0.0f;
+    avoid_robot_t r = {.x = c->nav.x, .y = c->nav.y, .z = c->nav.z, .yaw = c->nav.yaw,
+                       .yaw_rate = c->nav.rate[2], .des_x = dx * inv, .des_y = dy * inv, .des_yaw = g->los_yaw};
+    if (avoid_update(&c->avoid, &c->avoid_cfg, obst, &r, g->item.x, g->item.y, g->item.z, g->item.z, now_ms, dt)) {
+        c->skipped_seq = c->seq;
+        c->skipped_by = c->avoid.occ_id;
+        ev |= CTL_EV_SKIPPED | CTL_EV_DONE; /* the app goes on to the next item */
+    }
+    if (c->avoid.state != c->avoid_last_state) {
+        c->avoid_last_state = c->avoid.state;
+        ev |= CTL_EV_AVOID;
+    }
     return ev;
 }
 
-uint8_t ctl_tick(ctl_t *c, const params_t *p, const obst_table_t *obst, uint32_t now_ms, float dt_s)
+uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
 {
     uint8_t ev = CTL_EV_NONE;
     sense_t *s = &c->sense;
@@ -196,8 +214,8 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, const obst_table_t *obst, uint32_t
             c->reached_seq = c->seq;
             ev |= CTL_EV_REACHED;
         }
-        ev |= avoid_step(c, p, obst, now_ms, dt_s);
-        if (finished || (ev & CTL_EV_SKIPPED)) {
+        avoid_apply(c, p);
+        if (finished) {
             ev |= CTL_EV_DONE; /* the app gives the next item or ends the mission */
         }
         surge_sp = c->guide.surge_sp;

@@ -40,7 +40,9 @@ typedef struct {
     guide_t guide;
     avoid_t avoid;
     avoid_cfg_t avoid_cfg;
-    uint8_t avoid_div;         /* the avoidance runs on every other pitch tick (12.5 Hz) */
+    uint8_t avoid_div;         /* steps since the last avoidance request, mod 4 */
+    bool avoid_due;            /* a step asked for an avoidance update */
+    uint32_t avoid_ms;         /* the time of the last one */
     uint8_t avoid_last_state;  /* for CTL_EV_AVOID: the state changed */
     uint16_t skipped_seq;      /* the item skipped (occupied by a static obstacle) */
     uint8_t skipped_by;        /* ... by this obstacle id */
@@ -74,10 +76,15 @@ void ctl_next(ctl_t *c, const guide_item_t *item, uint16_t seq);
 /* Mode changes from commands. */
 void ctl_set_mode(ctl_t *c, uint8_t mode);
 
-/* One 50 Hz step with the camera's obstacle table; returns CTL_EV_* bits of what happened
- * (CTL_EV_SKIPPED: the item was occupied by a static obstacle: the app goes on to the next
- * one as if its hold were over, without MISSION_ITEM_REACHED; CTL_EV_AVOID: the avoidance
- * state changed). */
-uint8_t ctl_tick(ctl_t *c, const params_t *p, const obst_table_t *obst, uint32_t now_ms, float dt_s);
+/* One 50 Hz step; returns CTL_EV_* bits of what happened. */
+uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s);
+
+/* The avoidance update with the camera's obstacle table, when a step asked for one (every
+ * 4th step, 12.5 Hz, while swimming to an item): run from the main loop between steps, so
+ * that its cost (tens of thousands of cycles while in conflict) stays out of the 50 Hz
+ * step's budget; the steps apply its commands. Returns CTL_EV_* bits: CTL_EV_SKIPPED with
+ * CTL_EV_DONE when the item is occupied by a static obstacle (the app goes on to the next
+ * one without MISSION_ITEM_REACHED), CTL_EV_AVOID when the avoidance state changed. */
+uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms);
 
 #endif /* SUR_CTL_H */

@@ -54,6 +54,7 @@ bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, f
         if (dh > LOS_MIN_M) {
             g->yaw_sp = f_atan2(dy, dx);
         }
+        g->los_yaw = g->yaw_sp;
         float err = pid_wrap_pi(g->yaw_sp - yaw);
         float v = c->cruise_mps;
         if (dh < c->slow_r_m && c->slow_r_m > 0.0f) {

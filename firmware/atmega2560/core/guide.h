@@ -52,6 +52,7 @@ typedef struct {
     float turned_rad;    /* accumulated rotation */
     /* setpoints */
     float yaw_sp, surge_sp, depth_sp, yaw_rate_ff;
+    float los_yaw;       /* the line of sight's heading (what the avoidance calls desired) */
     float dist_m;        /* 3D distance to the item */
     float best_m;        /* the closest the estimate came to it */
     uint8_t receding;    /* steps the distance has grown inside the radius */

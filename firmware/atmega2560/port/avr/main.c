@@ -158,6 +158,11 @@ void hal_request_reset(void)
 /* Walks down from the lowest byte known to be used until 128 painted bytes in a row: a
  * few thousand cycles, not a scan of all free RAM. A frame with an untouched hole longer
  * than that could hide deeper use; the simulator's full scan (bench) gives the exact mark. */
+void hal_trace(uint8_t mark)
+{
+    GPIOR0 = mark;
+}
+
 uint16_t hal_stack_free(void)
 {
     extern uint8_t _end;

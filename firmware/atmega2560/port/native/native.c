@@ -297,6 +297,11 @@ uint16_t hal_stack_free(void)
     return 0; /* measured on the AVR image only */
 }
 
+void hal_trace(uint8_t mark)
+{
+    (void)mark; /* cycles are measured on the AVR image */
+}
+
 void hal_cpu_load(uint16_t *busy_permille, uint32_t *step_cycles_max)
 {
     *busy_permille = 0;

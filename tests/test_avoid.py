@@ -1,0 +1,278 @@
+"""The firmware's velocity-obstacle core (core/avoid.c) against brute-force geometry and a
+numerical simulation of the turn, through cffi on the native build's objects."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hil import core_units
+
+
+@pytest.fixture(scope="module")
+def u():
+    return core_units.load()
+
+
+def brute_conflict(px, py, vx, vy, r):
+    """The relative ray {v t, t >= 0} comes within r of p (closest approach on the ray)."""
+    v2 = vx * vx + vy * vy
+    t = max(0.0, (px * vx + py * vy) / v2) if v2 > 0 else 0.0
+    return math.hypot(px - vx * t, py - vy * t) < r
+
+
+def brute_inflated(px, py, vx, vy, r, rv, n=720):
+    """Some velocity within rv of v conflicts (the disc sampled on its rim and centre: the
+    cone is convex, so the disc meets it iff its rim or centre does when rv > 0)."""
+    if brute_conflict(px, py, vx, vy, r):
+        return True
+    a = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    for k in range(n):
+        if brute_conflict(px, py, vx + rv * math.cos(a[k]), vy + rv * math.sin(a[k]), r):
+            return True
+    return False
+
+
+def margin_to_boundary(px, py, vx, vy, r):
+    """How far the closest approach is from the zone's rim (to skip knife-edge cases)."""
+    v2 = vx * vx + vy * vy
+    t = max(0.0, (px * vx + py * vy) / v2)
+    return abs(math.hypot(px - vx * t, py - vy * t) - r)
+
+
+def test_conflict_matches_brute_force_geometry(u):
+    rng = np.random.default_rng(7)
+    agree = checked = 0
+    for _ in range(3000):
+        px, py = rng.uniform(-3, 3, 2)
+        vx, vy = rng.uniform(-0.3, 0.3, 2)
+        r = rng.uniform(0.3, 0.8)
+        if math.hypot(px, py) <= r or margin_to_boundary(px, py, vx, vy, r) < 1e-4:
+            continue
+        checked += 1
+        agree += bool(u.lib.avoid_conflict(px, py, vx, vy, r, 0.0)) == brute_conflict(px, py, vx, vy, r)
+    assert checked > 2500
+    assert agree == checked
+
+
+def test_inflated_conflict_matches_minkowski_sum(u):
+    rng = np.random.default_rng(11)
+    mismatches = checked = conflicts = 0
+    for _ in range(400):
+        px, py = rng.uniform(-3, 3, 2)
+        vx, vy = rng.uniform(-0.3, 0.3, 2)
+        r = rng.uniform(0.3, 0.8)
+        rv = rng.uniform(0.0, 0.1)
+        if math.hypot(px, py) <= r:
+            continue
+        fw = bool(u.lib.avoid_conflict(px, py, vx, vy, r, rv))
+        bf = brute_inflated(px, py, vx, vy, r, rv)
+        if fw != bf:
+            # only where the disc grazes the cone: a 0.5 % larger or smaller disc agrees
+            lo = brute_inflated(px, py, vx, vy, r, rv * 0.995)
+            hi = brute_inflated(px, py, vx, vy, r, rv * 1.005)
+            mismatches += not (lo != hi)
+        checked += 1
+        conflicts += bf
+    assert checked > 350
+    assert 0.1 * checked < conflicts < 0.9 * checked  # both outcomes well represented
+    assert mismatches == 0
+
+
+def test_time_to_zone_against_stepping(u):
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        px, py = rng.uniform(1.0, 3.0), rng.uniform(-0.5, 0.5)
+        vx, vy = rng.uniform(0.05, 0.3), rng.uniform(-0.05, 0.05)
+        r = 0.5
+        if not brute_conflict(px, py, vx, vy, r) or margin_to_boundary(px, py, vx, vy, r) < 1e-3:
+            continue
+        t_fw = u.lib.avoid_time_to_zone(px, py, vx, vy, r)
+        t = np.arange(0.0, 60.0, 1e-3)
+        d = np.hypot(px - vx * t, py - vy * t)
+        t_bf = t[np.argmax(d <= r)]
+        assert abs(t_fw - t_bf) < 2e-3 + 1e-4 * t_bf
+
+
+@pytest.mark.parametrize("side", [-1, 1])
+def test_boundary_velocity_lies_on_the_inflated_boundary(u, side):
+    rng = np.random.default_rng(5 + side)
+    ffi = u.ffi
+    vx, vy = ffi.new("float *"), ffi.new("float *")
+    found = 0
+    for _ in range(500):
+        px, py = rng.uniform(0.8, 3.0), rng.uniform(-1.0, 1.0)
+        r, rv = rng.uniform(0.3, 0.6), rng.uniform(0.0, 0.08)
+        ox, oy = rng.uniform(-0.1, 0.1, 2)
+        s = 0.15
+        if math.hypot(px, py) <= r or not u.lib.avoid_boundary_velocity(px, py, r, rv, ox, oy, s, side, vx, vy):
+            continue
+        found += 1
+        assert math.hypot(vx[0], vy[0]) == pytest.approx(s, rel=1e-4)
+        rx, ry = vx[0] - ox, vy[0] - oy
+        assert not u.lib.avoid_conflict(px, py, rx, ry, r, rv)          # just outside the inflated cone
+        assert u.lib.avoid_conflict(px, py, rx, ry, r, rv + 0.02)       # ... by the 0.01 m/s aimed for
+        cross = px * ry - py * rx                                        # on the side asked for
+        assert (cross > 0) == (side > 0)
+    assert found > 200
+
+
+def simulate_turn(dpsi, w0, w_max, a_max, dt=1e-4):
+    """Heading under the rate limit and angular acceleration: the first time it has turned dpsi."""
+    sgn = 1.0 if dpsi >= 0 else -1.0
+    w, th, t = sgn * w0, 0.0, 0.0
+    while th < abs(dpsi):
+        w = min(w + a_max * dt, w_max) if w < w_max else w
+        th += w * dt
+        t += dt
+        if t > 100:
+            return math.inf
+    return t
+
+
+def test_turn_time_against_numerical_turn(u):
+    rng = np.random.default_rng(9)
+    for _ in range(60):
+        dpsi = rng.uniform(-2.5, 2.5)
+        w0 = rng.uniform(-0.4, 0.4)
+        w_max, a_max = rng.uniform(0.3, 0.8), rng.uniform(0.5, 3.0)
+        assert u.lib.avoid_turn_time(dpsi, w0, w_max, a_max) == pytest.approx(
+            simulate_turn(dpsi, w0, w_max, a_max), abs=2e-3)
+
+
+def cfg(u, mode=1, k=1.5):
+    c = u.ffi.new("avoid_cfg_t *")
+    c.mode, c.k_timing, c.k_sigma, c.margin_m = mode, k, 2.0, 0.10
+    c.w_max, c.a_max, c.hold_s, c.speed_mps = 0.5, 1.0, 1.0, 0.15
+    c.x_min, c.x_max, c.y_min, c.y_max, c.z_min, c.z_max = -5, 5, -5, 5, 0.0, 0.6
+    return c
+
+
+def put_obstacle(tab, i, x, y, z, vx, vy, r=0.125, hh=0.125, sv=0.0, t_ms=0, oid=0):
+    o = tab.o[i]
+    o.p = [x, y, z]
+    o.v = [vx, vy, 0.0]
+    o.radius_m, o.half_height_m, o.sigma_pos_m, o.sigma_vel_mps = r, hh, 0.0, sv
+    o.t_ms, o.id, o.used = t_ms, oid, True
+
+
+def test_tangent_times_against_a_simulated_turn(u):
+    """t_L / t_R (the heading-turn closed form at the present geometry) against a simulated
+    robot that turns with the same limits while it and the obstacle move: the time at which
+    its relative velocity really leaves the cone."""
+    ffi = u.ffi
+    rng = np.random.default_rng(21)
+    errs = []
+    for _ in range(40):
+        tab = ffi.new("obst_table_t *")
+        u.lib.obst_init(tab)
+        ox, oy = rng.uniform(1.8, 2.6), rng.uniform(-0.15, 0.15)
+        ovx, ovy = rng.uniform(-0.05, 0.02), rng.uniform(-0.05, 0.05)  # zone within the 20 s horizon
+        put_obstacle(tab, 0, ox, oy, 0.2, ovx, ovy)
+        a = ffi.new("avoid_t *")
+        u.lib.avoid_init(a)
+        c = cfg(u, mode=2)
+        r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "yaw": 0, "yaw_rate": 0,
+                                         "des_x": 1, "des_y": 0, "des_yaw": 0})
+        zr = 0.27 + 0.125 + 0.10
+        if not brute_conflict(ox, oy, 0.15 - ovx, -ovy, zr):
+            continue
+        u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, 0, 0.08)
+        assert a.active and math.isfinite(a.t_left) and math.isfinite(a.t_right)
+        for side, t_fw in ((-1, a.t_left), (1, a.t_right)):
+            x = y = psi = w = t = 0.0
+            px, py = ox, oy
+            dt = 1e-3
+            while t < 10:
+                vx, vy = 0.15 * math.cos(psi), 0.15 * math.sin(psi)
+                if not u.lib.avoid_conflict(px - x, py - y, vx - ovx, vy - ovy, zr, 0.0):
+                    break
+                w = min(w + c.a_max * dt, c.w_max)
+                psi += side * w * dt
+                x, y, px, py = x + vx * dt, y + vy * dt, px + ovx * dt, py + ovy * dt
+                t += dt
+            errs.append(t_fw - t)
+    errs = np.array(errs)
+    assert len(errs) > 40
+    # the closed form aims 0.01 m/s beyond the inflated boundary and ignores the motion during
+    # the turn (which opens the cone): it is conservative by a fraction of a second
+    assert np.all(errs > -0.05)
+    assert np.all(errs < 0.6)
+    assert np.median(errs) < 0.3
+
+
+def test_side_hysteresis_under_noisy_obstacle_velocity(u):
+    """A static obstacle dead ahead, its velocity reported with 0.03 m/s noise per axis: the
+    manoeuvre's side never flips, though the better side of each single update does."""
+    ffi = u.ffi
+    rng = np.random.default_rng(4)
+    c = cfg(u, mode=2)
+    a = ffi.new("avoid_t *")
+    u.lib.avoid_init(a)
+    x = y = psi = 0.0
+    sides, fresh_sides = [], []
+    for k in range(40):
+        tab = ffi.new("obst_table_t *")
+        u.lib.obst_init(tab)
+        nvx, nvy = rng.normal(0, 0.03, 2)
+        put_obstacle(tab, 0, 1.6, 0.0, 0.2, nvx, nvy, sv=0.03, t_ms=k * 80)
+        d = math.hypot(3.0 - x, 0.0 - y)
+        r = ffi.new("avoid_robot_t *", {"x": x, "y": y, "z": 0.2, "yaw": psi, "yaw_rate": 0,
+                                         "des_x": (3.0 - x) / d, "des_y": -y / d,
+                                         "des_yaw": math.atan2(-y, 3.0 - x)})
+        u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
+        f = ffi.new("avoid_t *")
+        u.lib.avoid_init(f)
+        u.lib.avoid_update(f, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
+        if a.active:
+            sides.append(a.side)
+            fresh_sides.append(f.side)
+            psi += max(-0.04, min(0.04, a.yaw_cmd - psi))  # the robot turns at 0.5 rad/s
+        x, y = x + 0.15 * 0.08 * math.cos(psi), y + 0.15 * 0.08 * math.sin(psi)
+    assert len(sides) > 10
+    assert len(set(sides)) == 1                     # the manoeuvre keeps its side
+    assert len(set(fresh_sides)) == 2               # the noise alone would have flipped it
+
+
+def test_occupied_target_is_skipped_after_confirmation(u):
+    ffi = u.ffi
+    c = cfg(u)
+    a = ffi.new("avoid_t *")
+    u.lib.avoid_init(a)
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    put_obstacle(tab, 0, 2.0, 1.0, 0.2, 0.0, 0.0, oid=3)
+    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 0.894, "des_y": 0.447,
+                                     "des_yaw": math.atan2(1, 2)})
+    skips = [bool(u.lib.avoid_update(a, c, tab, r, 2.05, 1.0, 0.2, 0.2, k * 80, 0.08)) for k in range(20)]
+    assert skips.index(True) == 12                  # confirmed after AVOID_SKIP_S = 1 s (13 x 0.08 s)
+    assert a.occ_id == 3
+    u.lib.avoid_init(a)                             # a moving obstacle on the target: no skip
+    put_obstacle(tab, 0, 2.0, 1.0, 0.2, 0.1, 0.0, oid=3)
+    assert not any(u.lib.avoid_update(a, c, tab, r, 2.05, 1.0, 0.2, 0.2, k * 80, 0.08) for k in range(20))
+
+
+def test_modes_and_depth_relevance(u):
+    ffi = u.ffi
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    put_obstacle(tab, 0, 2.0, 0.0, 0.2, 0.0, 0.0)
+    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1, "des_y": 0, "des_yaw": 0})
+    states = {}
+    for mode in (0, 1, 2):
+        a = ffi.new("avoid_t *")
+        u.lib.avoid_init(a)
+        u.lib.avoid_update(a, cfg(u, mode=mode), tab, r, 3.0, 0.0, 0.2, 0.2, 0, 0.08)
+        states[mode] = (a.state, a.active, a.t_zone)
+    assert states[0][:2] == (0, False)              # none: ignored
+    assert states[1][:2] == (1, False)              # timing: 10 s to the zone is only watched
+    assert states[2][:2] == (2, True)               # immediate: avoiding at once
+    assert states[1][2] == pytest.approx((2.0 - 0.495) / 0.15, rel=1e-4)
+    # an obstacle 0.6 m below the robot is not in the way (0.27 + 0.125 + 0.10 < 0.6)
+    put_obstacle(tab, 0, 2.0, 0.0, 0.8, 0.0, 0.0)
+    a = ffi.new("avoid_t *")
+    u.lib.avoid_init(a)
+    u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, 0.2, 0.2, 0, 0.08)
+    assert (a.state, a.active) == (0, False)
