@@ -75,7 +75,7 @@ typedef struct {
     float k_timing, k_sigma, margin_m, w_max, a_max, hold_s, speed_mps;
     float x_min, x_max, y_min, y_max, z_min, z_max;
 } avoid_cfg_t;
-typedef struct { float x, y, z, yaw, yaw_rate; float des_x, des_y, des_yaw; } avoid_robot_t;
+typedef struct { float x, y, z, yaw, yaw_rate; float des_x, des_y, des_yaw, des_speed; } avoid_robot_t;
 typedef struct {
     uint8_t state;
     int8_t side;

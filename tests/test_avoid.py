@@ -175,7 +175,7 @@ def test_tangent_times_against_a_simulated_turn(u):
         u.lib.avoid_init(a)
         c = cfg(u, mode=2)
         r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "yaw": 0, "yaw_rate": 0,
-                                         "des_x": 1, "des_y": 0, "des_yaw": 0})
+                                         "des_x": 1, "des_y": 0, "des_yaw": 0, "des_speed": 0.15})
         zr = 0.27 + 0.125 + 0.10
         if not brute_conflict(ox, oy, 0.15 - ovx, -ovy, zr):
             continue
@@ -221,7 +221,7 @@ def test_side_hysteresis_under_noisy_obstacle_velocity(u):
         d = math.hypot(3.0 - x, 0.0 - y)
         r = ffi.new("avoid_robot_t *", {"x": x, "y": y, "z": 0.2, "yaw": psi, "yaw_rate": 0,
                                          "des_x": (3.0 - x) / d, "des_y": -y / d,
-                                         "des_yaw": math.atan2(-y, 3.0 - x)})
+                                         "des_yaw": math.atan2(-y, 3.0 - x), "des_speed": 0.15})
         u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
         f = ffi.new("avoid_t *")
         u.lib.avoid_init(f)
@@ -245,7 +245,7 @@ def test_occupied_target_is_skipped_after_confirmation(u):
     u.lib.obst_init(tab)
     put_obstacle(tab, 0, 2.0, 1.0, 0.2, 0.0, 0.0, oid=3)
     r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 0.894, "des_y": 0.447,
-                                     "des_yaw": math.atan2(1, 2)})
+                                     "des_yaw": math.atan2(1, 2), "des_speed": 0.15})
     skips = [bool(u.lib.avoid_update(a, c, tab, r, 2.05, 1.0, 0.2, 0.2, k * 80, 0.08)) for k in range(20)]
     assert skips.index(True) == 12                  # confirmed after AVOID_SKIP_S = 1 s (13 x 0.08 s)
     assert a.occ_id == 3
@@ -259,7 +259,7 @@ def test_modes_and_depth_relevance(u):
     tab = ffi.new("obst_table_t *")
     u.lib.obst_init(tab)
     put_obstacle(tab, 0, 2.0, 0.0, 0.2, 0.0, 0.0)
-    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1, "des_y": 0, "des_yaw": 0})
+    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1, "des_y": 0, "des_yaw": 0, "des_speed": 0.15})
     states = {}
     for mode in (0, 1, 2):
         a = ffi.new("avoid_t *")

@@ -181,7 +181,7 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
     }
     geo_t g[OBST_MAX];
     const float s = c->speed_mps;
-    const float dvx = s * r->des_x, dvy = s * r->des_y; /* the desired velocity */
+    const float dvx = r->des_speed * r->des_x, dvy = r->des_speed * r->des_y; /* the desired velocity */
     int8_t prim = -1;
     uint8_t conflicts = 0;
     float prim_t = AVOID_HORIZON_S, near_p2 = F_INF;
@@ -200,10 +200,10 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
         float ox = o->p[0] + o->v[0] * age, oy = o->p[1] + o->v[1] * age;
         float gap = AVOID_R_B_M + o->half_height_m + c->margin_m;
         float zr = c->margin_m + AVOID_R_B_M + o->radius_m;
-        /* a static obstacle on the current target */
+        /* a static obstacle on the current target: the robot cannot get there without touching */
         if (o->v[0] * o->v[0] + o->v[1] * o->v[1] < AVOID_STATIC_MPS * AVOID_STATIC_MPS) {
-            float ex = tx - ox, ey = ty - oy;
-            if (ex * ex + ey * ey < zr * zr && f_abs(tz - o->p[2]) < gap) {
+            float ex = tx - ox, ey = ty - oy, zo = AVOID_R_B_M + o->radius_m;
+            if (ex * ex + ey * ey < zo * zo && f_abs(tz - o->p[2]) < gap - c->margin_m) {
                 occupied = true;
                 occ_id = o->id;
             }
@@ -378,11 +378,14 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
         a->obst_idx = (uint8_t)prim;
         return skip;
     }
+    const obst_t *o = &t->o[prim];
     if (!a->active) {
         a->manoeuvres++;
-        /* depth change (eqs 4-6): over or under, when it is quicker than the shorter turn
-         * and done before the zone */
-        const obst_t *o = &t->o[prim];
+    }
+    if (!a->active && (o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
+        /* depth change (eqs 4-6, Fig. 9: to let a moving obstacle pass): over or under, when
+         * it is quicker than the shorter turn and done before the zone. Not for static ones:
+         * the camera sees only part of what may stand on the floor or hang from the surface. */
         float need = AVOID_R_B_M + o->half_height_m + c->margin_m;
         float up = o->p[2] - need, down = o->p[2] + need;
         float tmin = tl < trr ? tl : trr;
@@ -419,7 +422,7 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
     a->side = best_side;
     a->yaw_cmd = best_yaw;
     a->depth_cmd = depth_des;
-    a->obst_id = t->o[prim].id;
+    a->obst_id = o->id;
     a->obst_idx = (uint8_t)prim;
     return skip;
 }

@@ -19,7 +19,8 @@
  * (one atan2 each) and the turn times t_L, t_R (eq 7-9): the time a turn with the robot's
  * rate limit AVOID_W_MAX and angular acceleration AVOID_A_MAX, from its present heading and
  * rate, takes to reach the heading (closed form: accelerate, then turn at the limit).
- * Zones and timing (the desired velocity: the guidance's line of sight at CRUISE_SPD):
+ * Zones and timing (the desired velocity: the guidance's line of sight at its speed, which
+ * slows near the target; a robot holding a point has no conflict with a static obstacle):
  *   safe        no conflict, or the zone further than AVOID_HORIZON_S away: ignored;
  *   watch       in conflict, time to the zone t_zone > AVOID_K * max(t_L, t_R): not yet;
  *   avoid       conventional zone, t_zone <= AVOID_K * max(t_L, t_R) (AVOID_MODE 1), or any
@@ -36,7 +37,7 @@
  * for AVOID_HOLD seconds: the guidance's line of sight takes over again (the planned track
  * to the target). The inflated cone is used for the end too: ending on the nominal cone
  * would start the manoeuvre again at once.
- * Depth change (eqs 4-6): over or under the obstacle with a vertical clearance of
+ * Depth change (eqs 4-6), for a moving obstacle only (Fig. 9): over or under the obstacle with a vertical clearance of
  * R_B + half height + R_T inside the work volume, when that takes less time at the dive rate
  * AVOID_V_DIVE than the shorter turn and less than the time to the zone (cylinders from the
  * surface to the floor never allow it).
@@ -80,6 +81,7 @@ typedef struct {
 typedef struct {
     float x, y, z, yaw, yaw_rate;
     float des_x, des_y, des_yaw; /* the desired course (line of sight): unit vector, heading */
+    float des_speed;             /* the guidance's speed on it (slower near the target) */
 } avoid_robot_t;
 
 typedef struct {

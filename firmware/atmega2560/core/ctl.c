@@ -34,14 +34,16 @@ void ctl_configure(ctl_t *c, const params_t *p)
     const float dt = 1.0f / (float)CTL_TICK_HZ;
     c->nav_cfg.inv_m_eff = 1.0f / c->nav_cfg.m_eff_kg;
     c->nav_cfg.lag_gain = c->nav_cfg.tau_thrust_s > 0.0f ? dt / (c->nav_cfg.tau_thrust_s + dt) : 1.0f;
-    /* the centre may pass the work volume (where targets may lie) by the robot's radius */
+    /* an escape must keep the centre in the work volume (the lab sets it inside the walls) */
     c->avoid_cfg = (avoid_cfg_t){.mode = (uint8_t)par(p, PARAM_AVOID_MODE), .k_timing = par(p, PARAM_AVOID_K),
                                  .k_sigma = par(p, PARAM_AVOID_KSIG), .margin_m = par(p, PARAM_AVOID_MARGIN),
                                  .w_max = par(p, PARAM_AVOID_W_MAX), .a_max = par(p, PARAM_AVOID_A_MAX),
                                  .hold_s = par(p, PARAM_AVOID_HOLD), .speed_mps = par(p, PARAM_CRUISE_SPD),
-                                 .x_min = par(p, PARAM_WV_X_MIN) - AVOID_R_B_M, .x_max = par(p, PARAM_WV_X_MAX) + AVOID_R_B_M,
-                                 .y_min = par(p, PARAM_WV_Y_MIN) - AVOID_R_B_M, .y_max = par(p, PARAM_WV_Y_MAX) + AVOID_R_B_M,
+                                 .x_min = par(p, PARAM_WV_X_MIN), .x_max = par(p, PARAM_WV_X_MAX),
+                                 .y_min = par(p, PARAM_WV_Y_MIN), .y_max = par(p, PARAM_WV_Y_MAX),
                                  .z_min = par(p, PARAM_WV_Z_MIN), .z_max = par(p, PARAM_WV_Z_MAX)};
+    c->avoid_slow_r = par(p, PARAM_GUIDE_SLOW_R);
+    c->avoid_v_min = par(p, PARAM_GUIDE_V_MIN);
 }
 
 void ctl_init(ctl_t *c, const params_t *p, uint32_t now_ms)
@@ -141,7 +143,9 @@ static void avoid_apply(ctl_t *c, const params_t *p)
     if (c->avoid.active) {
         g->yaw_sp = c->avoid.yaw_cmd;
         g->depth_sp = c->avoid.depth_cmd;
-        g->surge_sp = par(p, PARAM_CRUISE_SPD) * turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
+        /* an emergency halves the speed: a tighter turn that dead reckoning follows better */
+        float v = par(p, PARAM_CRUISE_SPD) * (c->avoid.state == SUR_AVOID_STATE_EMERGENCY ? 0.5f : 1.0f);
+        g->surge_sp = v * turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
     }
 }
 
@@ -164,8 +168,16 @@ uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms)
     float dx = g->item.x - c->nav.x, dy = g->item.y - c->nav.y;
     float dh = sqrtf(dx * dx + dy * dy);
     float inv = dh > 1e-3f ? 1.0f / dh : 0.0f;
+    float v = c->avoid_cfg.speed_mps, slow = c->avoid_slow_r;
+    if (dh < slow) {
+        v = v * dh / slow; /* the guidance's slow-down (guide.h) */
+        if (v < c->avoid_v_min) {
+            v = c->avoid_v_min;
+        }
+    }
     avoid_robot_t r = {.x = c->nav.x, .y = c->nav.y, .z = c->nav.z, .yaw = c->nav.yaw,
-                       .yaw_rate = c->nav.rate[2], .des_x = dx * inv, .des_y = dy * inv, .des_yaw = g->los_yaw};
+                       .yaw_rate = c->nav.rate[2], .des_x = dx * inv, .des_y = dy * inv, .des_yaw = g->los_yaw,
+                       .des_speed = inv > 0.0f ? v : 0.0f};
     if (avoid_update(&c->avoid, &c->avoid_cfg, obst, &r, g->item.x, g->item.y, g->item.z, g->item.z, now_ms, dt)) {
         c->skipped_seq = c->seq;
         c->skipped_by = c->avoid.occ_id;
