@@ -87,6 +87,7 @@ typedef struct {
     uint8_t occ_id;
     uint16_t manoeuvres;
     uint8_t flips;
+    ...;
 } avoid_t;
 void avoid_init(avoid_t *a);
 bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,

@@ -222,6 +222,40 @@ def _read_param(link, mav, name: str) -> float | None:
     return None if ans is None else float(ans.param_value)
 
 
+class _AvoidCycles:
+    """Cycles of each avoidance update on the AVR image: the spans between the GPIOR0 marks 5
+    and 6 the firmware writes around it (hal_trace), drained every second of simulated time
+    (the simulator keeps 65536 marks)."""
+
+    def __init__(self, backend):
+        inner = getattr(backend, "fw", None)
+        self.sim = inner if inner is not None and type(inner).__name__ == "AvrSim" else None
+        self.spans: list[int] = []      # cycles of each call (an update is done in parts)
+        self.updates: list[int] = []    # cycles of each whole update (its calls summed)
+        self.next_t = 0.0
+        self._open = None
+        self._last_end = None
+
+    def poll(self, t: float, force: bool = False) -> None:
+        if self.sim is None or not hasattr(self.sim, "markers") or (t < self.next_t and not force):
+            return
+        self.next_t = t + 1.0
+        for cycle, value in self.sim.markers():
+            if value == 5:
+                self._open = cycle
+            elif value == 6 and self._open is not None:
+                d = cycle - self._open
+                self.spans.append(d)
+                # the parts of one update follow each other within a few ms; updates are
+                # 80 ms apart (12.5 Hz): a gap of 20 ms (320 000 cycles) starts a new one
+                if self._last_end is None or self._open - self._last_end > 320_000:
+                    self.updates.append(d)
+                else:
+                    self.updates[-1] += d
+                self._last_end = cycle
+                self._open = None
+
+
 def _command(link, mav, command: int, *params) -> int | None:
     p = list(params) + [0.0] * (7 - len(params))
     for _ in range(3):
@@ -275,6 +309,7 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
     start_t = None
     over = False
     targets_set = False
+    avoid_cycles = _AvoidCycles(backend)
     try:
         try:
             link.wait_heartbeat(3.0)
@@ -323,6 +358,8 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
             if tele.complete_t is not None and rec.window_open and start_t is not None:
                 rec.window_open = False
             world.step()
+            avoid_cycles.poll(world.t)
+        avoid_cycles.poll(world.t, force=True)
     except _RunOver:
         over = True
     finally:
@@ -366,7 +403,12 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         "end_position_error_m": end_err,
         "firmware": {"step_cycles_max": max(steps) if steps else None,
                      "step_cycles_mean": round(float(np.mean(steps)), 1) if steps else None,
-                     "status_messages": len(steps), "reset_causes": tele.reset_causes},
+                     "status_messages": len(steps), "reset_causes": tele.reset_causes,
+                     "avoid_updates": len(avoid_cycles.updates) if avoid_cycles.sim is not None else None,
+                     "avoid_call_cycles_max": max(avoid_cycles.spans) if avoid_cycles.spans else None,
+                     "avoid_update_cycles_max": max(avoid_cycles.updates) if avoid_cycles.updates else None,
+                     "avoid_update_cycles_mean": (round(float(np.mean(avoid_cycles.updates)), 1)
+                                                  if avoid_cycles.updates else None)},
         "mission_start_t_s": start_t, "mission_complete_t_s": tele.complete_t, "fault_t_s": tele.fault_t,
         "host": host, "faults_injected": world.faults_fired,
         "faults_not_applied": sorted(f for f, need in (("hang_at_s", "inject_hang"), ("depth_fail_at_s", "ms5837"))

@@ -371,7 +371,7 @@ void app_init(app_t *a)
 
 bool app_busy(const app_t *a)
 {
-    return a->tick_events || a->telem_due || a->ctl.avoid_due || mission_busy(&a->mission) || a->params.dirty || a->params.w_state != 0
+    return a->tick_events || a->telem_due || a->ctl.avoid_due || a->ctl.avoid.w.stage != AVOID_STAGE_IDLE || mission_busy(&a->mission) || a->params.dirty || a->params.w_state != 0
         || a->param_stream < PARAM_COUNT
         || a->reset_pending || a->ctl.sense.baro.in_flight || a->ctl.sense.cfg_step != 0 || hal_eeprom_pending() != 0;
 }
@@ -526,7 +526,7 @@ void app_poll(app_t *a)
         telem_tick(&a->telem, &a->ctl, &a->params, &a->host, &a->camera, now);
         camera_watch(a, now);
     }
-    if (a->ctl.avoid_due) {
+    if (a->ctl.avoid_due || a->ctl.avoid.w.stage != AVOID_STAGE_IDLE) {
         hal_trace(HAL_TRACE_AVOID_BEGIN);
         on_events(a, ctl_avoid(&a->ctl, &a->obst, hal_millis()));
         hal_trace(HAL_TRACE_AVOID_END);

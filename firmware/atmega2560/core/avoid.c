@@ -111,16 +111,40 @@ F_NOINLINE float avoid_turn_time(float dpsi, float w0, float w_max, float a_max)
 static F_NOINLINE float heading(float y, float x) { return f_atan2(y, x); }
 
 
-typedef struct {
-    float px, py;      /* obstacle - robot, horizontal */
-    float ox, oy;      /* obstacle velocity */
-    float r, rv;       /* zone radius, velocity inflation */
-    bool in_way;       /* used and at a depth that matters */
-} geo_t;
+/* The conflict test of avoid_conflict on prepared geometry (no square root), and, when it
+ * is one, the time to the zone (one square root, one division); F_INF when none. */
+F_NOINLINE static float conflict_time(const avoid_geo_t *g, float vx, float vy)
+{
+    float rx = vx - g->ox, ry = vy - g->oy;
+    float pv = g->px * rx + g->py * ry;
+    if (g->h2 <= 0.0f) {
+        return pv > 0.0f ? 0.0f : F_INF;
+    }
+    if (pv <= 0.0f && g->rv <= 0.0f) {
+        return F_INF; /* the common case: moving away from it */
+    }
+    float v2 = rx * rx + ry * ry;
+    float disc = pv * pv - v2 * g->h2;
+    bool hit = pv > 0.0f && disc > 0.0f;
+    if (!hit) {
+        if (g->rv <= 0.0f) {
+            return F_INF;
+        }
+        float cr = f_abs(g->px * ry - g->py * rx);
+        hit = (pv * g->q + cr * g->r >= 0.0f) ? (cr * g->q - pv * g->r <= g->rv * g->p2) : (v2 <= g->rv * g->rv);
+        if (!hit) {
+            return F_INF;
+        }
+    }
+    if (pv <= 0.0f || v2 <= 1e-12f) {
+        return 0.0f; /* inflated only, and not closing: the zone is as near as it gets now */
+    }
+    return (pv - (disc > 0.0f ? sqrtf(disc) : 0.0f)) / v2;
+}
 
 /* The worst (shortest) time to a zone of velocity (vx, vy) over the obstacles in the way,
  * AVOID_HORIZON_S when none is in conflict within it; -1 when it leaves the work volume. */
-F_NOINLINE static float worst_time(const geo_t *g, const avoid_cfg_t *c, const avoid_robot_t *r, float vx, float vy)
+F_NOINLINE static float worst_time(const avoid_geo_t *g, const avoid_cfg_t *c, const avoid_robot_t *r, float vx, float vy)
 {
     float nx = r->x + vx * AVOID_LOOK_S, ny = r->y + vy * AVOID_LOOK_S;
     if ((nx < c->x_min && vx < 0.0f) || (nx > c->x_max && vx > 0.0f) || (ny < c->y_min && vy < 0.0f)
@@ -129,12 +153,8 @@ F_NOINLINE static float worst_time(const geo_t *g, const avoid_cfg_t *c, const a
     }
     float worst = AVOID_HORIZON_S;
     for (uint8_t i = 0; i < OBST_MAX; i++) {
-        if (!g[i].in_way) {
-            continue;
-        }
-        float rx = vx - g[i].ox, ry = vy - g[i].oy;
-        if (avoid_conflict(g[i].px, g[i].py, rx, ry, g[i].r, g[i].rv)) {
-            float tz = avoid_time_to_zone(g[i].px, g[i].py, rx, ry, g[i].r);
+        if (g[i].in_way) {
+            float tz = conflict_time(&g[i], vx, vy);
             if (tz < worst) {
                 worst = tz;
             }
@@ -171,20 +191,26 @@ static void end_manoeuvre(avoid_t *a)
     a->t_end_s = 0.0f;
 }
 
-bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,
-                  float ty, float tz, float depth_des, uint32_t now_ms, float dt_s)
+/* The first part of an update: the geometry of every obstacle, the primary conflict, the
+ * occupied target; the update ends here when nothing is in conflict. */
+void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx, float ty,
+                 float tz, uint32_t now_ms, float dt_s)
 {
+    avoid_work_t *w = &a->w;
+    w->stage = AVOID_STAGE_IDLE;
+    w->skip = false;
     if (c->mode == AVOID_MODE_NONE) {
         end_manoeuvre(a);
         a->t_occ_s = 0.0f;
-        return false;
+        return;
     }
-    geo_t g[OBST_MAX];
-    const float s = c->speed_mps;
+    w->r = *r;
+    w->dt_s = dt_s;
+    avoid_geo_t *g = w->g;
     const float dvx = r->des_speed * r->des_x, dvy = r->des_speed * r->des_y; /* the desired velocity */
     int8_t prim = -1;
     uint8_t conflicts = 0;
-    float prim_t = AVOID_HORIZON_S, near_p2 = F_INF;
+    float prim_t = AVOID_HORIZON_S, near_p2 = F_INF, near_r = 0.0f;
     bool occupied = false;
     uint8_t occ_id = 0xFFu;
     for (uint8_t i = 0; i < OBST_MAX; i++) {
@@ -211,38 +237,35 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
         if (f_abs(r->z - o->p[2]) >= gap) {
             continue; /* over or under it */
         }
-        g[i] = (geo_t){.px = ox - r->x, .py = oy - r->y, .ox = o->v[0], .oy = o->v[1],
-                       .r = zr + o->sigma_pos_m + o->sigma_vel_mps * age, .rv = c->k_sigma * o->sigma_vel_mps, .in_way = true};
-        float p2 = g[i].px * g[i].px + g[i].py * g[i].py;
-        if (p2 < near_p2) {
-            near_p2 = p2;
-            a->clearance_m = sqrtf(p2) - o->radius_m - AVOID_R_B_M;
+        avoid_geo_t *gi = &g[i];
+        *gi = (avoid_geo_t){.px = ox - r->x, .py = oy - r->y, .ox = o->v[0], .oy = o->v[1],
+                      .r = zr + o->sigma_pos_m + o->sigma_vel_mps * age, .rv = c->k_sigma * o->sigma_vel_mps, .in_way = true};
+        gi->p2 = gi->px * gi->px + gi->py * gi->py;
+        gi->h2 = gi->p2 - gi->r * gi->r;
+        gi->q = gi->h2 > 0.0f ? sqrtf(gi->h2) : 0.0f;
+        if (gi->p2 < near_p2) {
+            near_p2 = gi->p2;
+            near_r = o->radius_m;
         }
-        float rx = dvx - g[i].ox, ry = dvy - g[i].oy;
-        if (avoid_conflict(g[i].px, g[i].py, rx, ry, g[i].r, g[i].rv)) {
-            float tzone = avoid_time_to_zone(g[i].px, g[i].py, rx, ry, g[i].r);
-            if (tzone < AVOID_HORIZON_S) {
-                conflicts |= (uint8_t)(1u << i);
-            }
+        float tzone = conflict_time(gi, dvx, dvy);
+        if (tzone < AVOID_HORIZON_S) {
+            conflicts |= (uint8_t)(1u << i);
             if (tzone < prim_t) {
                 prim_t = tzone;
                 prim = (int8_t)i;
             }
         }
     }
-    if (near_p2 == F_INF) {
-        a->clearance_m = F_INF;
-    }
+    a->clearance_m = near_p2 < F_INF ? sqrtf(near_p2) - near_r - AVOID_R_B_M : F_INF;
     a->t_zone = prim >= 0 ? prim_t : F_INF;
 
     /* the occupied target, confirmed for AVOID_SKIP_S */
-    bool skip = false;
     if (occupied) {
         a->t_occ_s += dt_s;
         if (a->t_occ_s >= AVOID_SKIP_S) {
             a->occ_id = occ_id;
             a->t_occ_s = 0.0f;
-            skip = true;
+            w->skip = true;
         }
     } else {
         a->t_occ_s = 0.0f;
@@ -259,19 +282,18 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
             a->state = SUR_AVOID_STATE_CLEAR;
             a->obst_id = 0xFFu;
         }
-        return skip;
+        return;
     }
-    const geo_t *pg = &g[prim];
+    const avoid_geo_t *pg = &g[prim];
     /* the obstacle recedes: on the desired course the gap opens (the inflation alone keeps
      * the conflict) */
     if (a->active) {
         float rx = dvx - pg->ox, ry = dvy - pg->oy;
-        float p2 = pg->px * pg->px + pg->py * pg->py;
-        if (pg->px * rx + pg->py * ry < 0.0f && p2 > pg->r * pg->r) {
+        if (pg->px * rx + pg->py * ry < 0.0f && pg->h2 > 0.0f) {
             a->t_end_s += dt_s;
             if (a->t_end_s >= c->hold_s) {
                 end_manoeuvre(a);
-                return skip;
+                return;
             }
         } else {
             a->t_end_s = 0.0f;
@@ -279,47 +301,57 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
     } else {
         a->t_end_s = 0.0f;
     }
+    const obst_t *o = &t->o[prim];
+    w->prim = prim;
+    w->prim_t = prim_t;
+    w->conflicts = conflicts;
+    w->prim_id = o->id;
+    w->prim_flags = o->flags;
+    w->prim_z = o->p[2];
+    w->prim_hh = o->half_height_m;
+    w->s_t[0] = w->s_t[1] = -2.0f;
+    w->s_dev[0] = w->s_dev[1] = F_INF;
+    w->tl = w->trr = F_INF;
+    w->k = 0;
+    w->obst_k = (uint8_t)prim;
+    w->stage = AVOID_STAGE_CANDIDATES;
+}
 
-    /* escape headings: both boundaries of every obstacle in conflict with the desired
-     * velocity (the primary's first: its turn times are t_L, t_R), each tested against all
-     * obstacles (the union of the cones) and the work volume */
-    const float des_yaw = r->des_yaw;
-    /* per side of the desired course (0 left, 1 right): the best candidate, a free one
-     * (outside every cone) nearest the course, else the least bad */
-    float s_yaw[2] = {0.0f, 0.0f}, s_t[2] = {-2.0f, -2.0f}, s_dev[2] = {F_INF, F_INF};
-    float tl = F_INF, trr = F_INF;
-    for (uint8_t k = 0; k < OBST_MAX; k++) {
-        uint8_t i = (uint8_t)((prim + k) % OBST_MAX);
-        if (!(conflicts & (1u << i))) {
-            continue;
-        }
-        const geo_t *gi = &g[i];
-        for (int8_t sd = -1; sd <= 1; sd += 2) {
-            float vx, vy;
-            if (!avoid_boundary_velocity(gi->px, gi->py, gi->r, gi->rv, gi->ox, gi->oy, s, sd, &vx, &vy)) {
-                continue;
-            }
-            float yaw = heading(vy, vx);
-            if (k == 0) {
-                float tt = avoid_turn_time(pid_wrap_pi(yaw - r->yaw), r->yaw_rate, c->w_max, c->a_max);
-                if (sd < 0) {
-                    tl = tt;
-                } else {
-                    trr = tt;
-                }
-            }
-            float wt = worst_time(g, c, r, vx, vy);
-            float dv = pid_wrap_pi(yaw - des_yaw);
-            float dev = f_abs(dv);
-            uint8_t j = dv >= 0.0f ? 1u : 0u;
-            bool free_ = wt >= AVOID_HORIZON_S, was_free = s_t[j] >= AVOID_HORIZON_S;
-            if ((free_ && (!was_free || dev < s_dev[j])) || (!free_ && !was_free && wt > s_t[j])) {
-                s_yaw[j] = yaw;
-                s_t[j] = wt;
-                s_dev[j] = dev;
-            }
+/* One escape candidate: side sd of obstacle i (the primary's give t_L, t_R). */
+static void candidate(avoid_work_t *w, const avoid_cfg_t *c, uint8_t i, int8_t sd, bool primary)
+{
+    const avoid_geo_t *gi = &w->g[i];
+    float vx, vy;
+    if (!avoid_boundary_velocity(gi->px, gi->py, gi->r, gi->rv, gi->ox, gi->oy, c->speed_mps, sd, &vx, &vy)) {
+        return;
+    }
+    float yaw = heading(vy, vx);
+    if (primary) {
+        float tt = avoid_turn_time(pid_wrap_pi(yaw - w->r.yaw), w->r.yaw_rate, c->w_max, c->a_max);
+        if (sd < 0) {
+            w->tl = tt;
+        } else {
+            w->trr = tt;
         }
     }
+    float wt = worst_time(w->g, c, &w->r, vx, vy);
+    float dv = pid_wrap_pi(yaw - w->r.des_yaw);
+    float dev = f_abs(dv);
+    uint8_t j = dv >= 0.0f ? 1u : 0u;
+    bool free_ = wt >= AVOID_HORIZON_S, was_free = w->s_t[j] >= AVOID_HORIZON_S;
+    if ((free_ && (!was_free || dev < w->s_dev[j])) || (!free_ && !was_free && wt > w->s_t[j])) {
+        w->s_yaw[j] = yaw;
+        w->s_t[j] = wt;
+        w->s_dev[j] = dev;
+    }
+}
+
+/* The decision, once the candidates are in. */
+static void decide(avoid_t *a, const avoid_cfg_t *c)
+{
+    avoid_work_t *w = &a->w;
+    const avoid_geo_t *pg = &w->g[w->prim];
+    const float *s_t = w->s_t, *s_dev = w->s_dev;
     bool f0 = s_t[0] >= AVOID_HORIZON_S, f1 = s_t[1] >= AVOID_HORIZON_S;
     int8_t want; /* the side this update alone would take */
     if (f0 != f1) {
@@ -348,11 +380,12 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
     } else {
         a->flips = 0;
     }
-    float best_yaw = r->yaw;
+    float best_yaw = w->r.yaw;
     if (best_side != 0) {
         uint8_t jb = best_side > 0 ? 1u : 0u;
-        best_yaw = s_t[jb] > -2.0f ? s_yaw[jb] : a->yaw_cmd; /* none on the kept side now: as before */
+        best_yaw = s_t[jb] > -2.0f ? w->s_yaw[jb] : a->yaw_cmd; /* none on the kept side now: as before */
     }
+    float tl = w->tl, trr = w->trr;
     a->t_left = tl;
     a->t_right = trr;
     float tmax = 0.0f;
@@ -362,56 +395,52 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
     if (f_isfinite(trr) && trr > tmax) {
         tmax = trr;
     }
-    float p2 = pg->px * pg->px + pg->py * pg->py;
-    bool inside = p2 <= pg->r * pg->r;
+    float prim_t = w->prim_t;
     uint8_t zone;
-    if (inside || prim_t <= tmax) {
+    if (pg->h2 <= 0.0f || prim_t <= tmax) {
         zone = SUR_AVOID_STATE_EMERGENCY;
     } else if (c->mode == AVOID_MODE_IMMEDIATE || prim_t <= c->k_timing * tmax) {
         zone = SUR_AVOID_STATE_AVOID;
     } else {
         zone = SUR_AVOID_STATE_WATCH;
     }
+    a->obst_id = w->prim_id;
+    a->obst_idx = (uint8_t)w->prim;
     if (zone == SUR_AVOID_STATE_WATCH && !a->active) {
         a->state = zone;
-        a->obst_id = t->o[prim].id;
-        a->obst_idx = (uint8_t)prim;
-        return skip;
+        return;
     }
-    const obst_t *o = &t->o[prim];
     if (!a->active) {
         a->manoeuvres++;
     }
-    if (!a->active && (o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
+    if (!a->active && (w->prim_flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
         /* depth change (eqs 4-6, Fig. 9: to let a moving obstacle pass): over or under, when
          * it is quicker than the shorter turn and done before the zone. Not for static ones:
          * the camera sees only part of what may stand on the floor or hang from the surface. */
-        float need = AVOID_R_B_M + o->half_height_m + c->margin_m;
-        float up = o->p[2] - need, down = o->p[2] + need;
+        float need = AVOID_R_B_M + w->prim_hh + c->margin_m;
+        float up = w->prim_z - need, down = w->prim_z + need;
         float tmin = tl < trr ? tl : trr;
         float best_z = F_NAN, best_tv = F_INF;
         if (up >= c->z_min) {
             best_z = up;
-            best_tv = f_abs(r->z - up) * (1.0f / AVOID_V_DIVE);
+            best_tv = f_abs(w->r.z - up) * (1.0f / AVOID_V_DIVE);
         }
-        if (down <= c->z_max && f_abs(r->z - down) * (1.0f / AVOID_V_DIVE) < best_tv) {
+        if (down <= c->z_max && f_abs(w->r.z - down) * (1.0f / AVOID_V_DIVE) < best_tv) {
             best_z = down;
-            best_tv = f_abs(r->z - down) * (1.0f / AVOID_V_DIVE);
+            best_tv = f_abs(w->r.z - down) * (1.0f / AVOID_V_DIVE);
         }
         if (f_isfinite(best_z) && best_tv < tmin && best_tv < prim_t) {
             a->active = true;
             a->state = SUR_AVOID_STATE_DEPTH;
             a->depth_cmd = best_z;
-            a->yaw_cmd = des_yaw;
+            a->yaw_cmd = w->r.des_yaw;
             a->side = 0;
-            a->obst_id = o->id;
-            a->obst_idx = (uint8_t)prim;
-            return skip;
+            return;
         }
     }
     if (a->state == SUR_AVOID_STATE_DEPTH && a->active) {
-        a->yaw_cmd = des_yaw; /* hold the course, keep the depth */
-        return skip;
+        a->yaw_cmd = w->r.des_yaw; /* hold the course, keep the depth */
+        return;
     }
     if (best_side == 0) { /* no boundary reachable at this speed: away from the obstacle */
         best_yaw = heading(-pg->py, -pg->px);
@@ -421,8 +450,51 @@ bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const
     a->state = zone == SUR_AVOID_STATE_EMERGENCY ? SUR_AVOID_STATE_EMERGENCY : SUR_AVOID_STATE_AVOID;
     a->side = best_side;
     a->yaw_cmd = best_yaw;
-    a->depth_cmd = depth_des;
-    a->obst_id = o->id;
-    a->obst_idx = (uint8_t)prim;
-    return skip;
+    a->depth_cmd = w->depth_des;
+}
+
+bool avoid_continue(avoid_t *a, const avoid_cfg_t *c)
+{
+    avoid_work_t *w = &a->w;
+    if (w->stage != AVOID_STAGE_CANDIDATES) {
+        return true;
+    }
+    /* candidates, one a call: the primary's two boundaries, then those of the next obstacle
+     * in conflict when neither is free (at most two obstacles' worth) */
+    if (w->k >= 4u) {
+        decide(a, c);
+        w->stage = AVOID_STAGE_IDLE;
+        return true;
+    }
+    if (w->k == 2u) {
+        uint8_t next = 0xFFu;
+        if (w->s_t[0] < AVOID_HORIZON_S && w->s_t[1] < AVOID_HORIZON_S) {
+            for (uint8_t k = 1; k < OBST_MAX; k++) {
+                uint8_t i = (uint8_t)((w->prim + k) % OBST_MAX);
+                if (w->conflicts & (1u << i)) {
+                    next = i;
+                    break;
+                }
+            }
+        }
+        if (next == 0xFFu) {
+            decide(a, c);
+            w->stage = AVOID_STAGE_IDLE;
+            return true;
+        }
+        w->obst_k = next;
+    }
+    candidate(w, c, w->obst_k, (w->k & 1u) ? 1 : -1, w->k < 2u);
+    w->k++;
+    return false;
+}
+
+bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,
+                  float ty, float tz, float depth_des, uint32_t now_ms, float dt_s)
+{
+    avoid_begin(a, c, t, r, tx, ty, tz, now_ms, dt_s);
+    a->w.depth_des = depth_des;
+    while (!avoid_continue(a, c)) {
+    }
+    return a->w.skip;
 }

@@ -85,6 +85,30 @@ typedef struct {
 } avoid_robot_t;
 
 typedef struct {
+    float px, py;      /* obstacle - robot, horizontal */
+    float ox, oy;      /* obstacle velocity */
+    float r, rv;       /* zone radius, velocity inflation */
+    float p2, h2, q;   /* |p|^2, |p|^2 - r^2, sqrt(h2) (0 inside the zone) */
+    bool in_way;       /* used and at a depth that matters */
+} avoid_geo_t;
+
+enum { AVOID_STAGE_IDLE = 0, AVOID_STAGE_CANDIDATES = 1 };
+
+/* One update's work, spread over calls (avoid_begin, then avoid_continue until it is done). */
+typedef struct {
+    avoid_geo_t g[OBST_MAX];
+    avoid_robot_t r;
+    float dt_s, prim_t, depth_des;
+    float s_yaw[2], s_t[2], s_dev[2]; /* per side of the course: best candidate */
+    float tl, trr;
+    float prim_z, prim_hh;
+    int8_t prim;
+    uint8_t conflicts, prim_id, prim_flags;
+    uint8_t stage, k, obst_k;
+    bool skip;                   /* the target is occupied (confirmed) */
+} avoid_work_t;
+
+typedef struct {
     uint8_t state;               /* SUR_AVOID_STATE */
     int8_t side;                 /* +1 right (towards +yaw), -1 left, 0 none */
     uint8_t obst_id;             /* the camera's id of the obstacle decided on (0xFF none) */
@@ -97,6 +121,7 @@ typedef struct {
     uint8_t occ_id;              /* the obstacle occupying it */
     uint16_t manoeuvres;         /* manoeuvres started since init */
     uint8_t flips;               /* updates in a row that wanted the other side */
+    avoid_work_t w;
 } avoid_t;
 
 void avoid_init(avoid_t *a);
@@ -119,7 +144,15 @@ bool avoid_boundary_velocity(float px, float py, float r, float rv, float ox, fl
  * angular acceleration a_max (closed form of eq 7's heading theta0 + w0 t + a t^2 / 2). */
 float avoid_turn_time(float dpsi, float w0, float w_max, float a_max);
 
-/* One update (dt_s since the last). Returns true when the current target (tx, ty, tz) is
+/* An update in parts, to bound the time of one call: avoid_begin (the geometry of all
+ * obstacles and the primary conflict), then avoid_continue (one escape candidate a call,
+ * then the decision) until it returns true; a->w.skip says the target is occupied. Set
+ * a->w.depth_des (the guidance's depth) before the last avoid_continue. */
+void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx, float ty,
+                 float tz, uint32_t now_ms, float dt_s);
+bool avoid_continue(avoid_t *a, const avoid_cfg_t *c);
+
+/* One update (dt_s since the last) in one call. Returns true when the current target (tx, ty, tz) is
  * occupied by a static obstacle and was confirmed so: the caller skips it (a->occ_id says
  * by which obstacle) and calls avoid_target_changed. */
 bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,

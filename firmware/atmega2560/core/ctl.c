@@ -149,16 +149,34 @@ static void avoid_apply(ctl_t *c, const params_t *p)
     }
 }
 
-uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms)
+static uint8_t avoid_done(ctl_t *c)
 {
     uint8_t ev = CTL_EV_NONE;
+    if (c->avoid.w.skip) {
+        c->avoid.w.skip = false;
+        c->skipped_seq = c->seq;
+        c->skipped_by = c->avoid.occ_id;
+        ev |= CTL_EV_SKIPPED | CTL_EV_DONE; /* the app goes on to the next item */
+    }
+    if (c->avoid.state != c->avoid_last_state) {
+        c->avoid_last_state = c->avoid.state;
+        ev |= CTL_EV_AVOID;
+    }
+    return ev;
+}
+
+uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms)
+{
+    if (c->avoid.w.stage != AVOID_STAGE_IDLE) { /* an update in progress: its next part */
+        return avoid_continue(&c->avoid, &c->avoid_cfg) ? avoid_done(c) : CTL_EV_NONE;
+    }
     if (!c->avoid_due) {
-        return ev;
+        return CTL_EV_NONE;
     }
     c->avoid_due = false;
     guide_t *g = &c->guide;
     if (c->mode != SUR_MODE_MISSION || g->phase != GUIDE_GOTO) {
-        return ev;
+        return CTL_EV_NONE;
     }
     float dt = (float)(uint32_t)(now_ms - c->avoid_ms) * 0.001f;
     c->avoid_ms = now_ms;
@@ -178,16 +196,9 @@ uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms)
     avoid_robot_t r = {.x = c->nav.x, .y = c->nav.y, .z = c->nav.z, .yaw = c->nav.yaw,
                        .yaw_rate = c->nav.rate[2], .des_x = dx * inv, .des_y = dy * inv, .des_yaw = g->los_yaw,
                        .des_speed = inv > 0.0f ? v : 0.0f};
-    if (avoid_update(&c->avoid, &c->avoid_cfg, obst, &r, g->item.x, g->item.y, g->item.z, g->item.z, now_ms, dt)) {
-        c->skipped_seq = c->seq;
-        c->skipped_by = c->avoid.occ_id;
-        ev |= CTL_EV_SKIPPED | CTL_EV_DONE; /* the app goes on to the next item */
-    }
-    if (c->avoid.state != c->avoid_last_state) {
-        c->avoid_last_state = c->avoid.state;
-        ev |= CTL_EV_AVOID;
-    }
-    return ev;
+    avoid_begin(&c->avoid, &c->avoid_cfg, obst, &r, g->item.x, g->item.y, g->item.z, now_ms, dt);
+    c->avoid.w.depth_des = g->item.z;
+    return c->avoid.w.stage == AVOID_STAGE_IDLE ? avoid_done(c) : CTL_EV_NONE;
 }
 
 uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)

@@ -83,7 +83,8 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s);
 /* The avoidance update with the camera's obstacle table, when a step asked for one (every
  * 4th step, 12.5 Hz, while swimming to an item): run from the main loop between steps, so
  * that its cost (tens of thousands of cycles while in conflict) stays out of the 50 Hz
- * step's budget; the steps apply its commands. Returns CTL_EV_* bits: CTL_EV_SKIPPED with
+ * step's budget, and in parts (the geometry, then one escape candidate a call: see
+ * avoid_begin), so that no call delays the next step by much; the steps apply its commands. Returns CTL_EV_* bits: CTL_EV_SKIPPED with
  * CTL_EV_DONE when the item is occupied by a static obstacle (the app goes on to the next
  * one without MISSION_ITEM_REACHED), CTL_EV_AVOID when the avoidance state changed. */
 uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms);
