@@ -1,5 +1,8 @@
-"""track.png: the run from above (pool, path, targets with their acceptance circles, obstacles)
-and the depth over time with the targets' depths (matplotlib, Agg, no global pyplot state)."""
+"""track.png: the run from above (pool, path, targets with their acceptance circles, obstacles
+and their paths) and the depth over time with the targets' depths; avoid.png (runs with
+obstacles): the avoidance state the robot reported (SUR_AVOIDANCE), its timing (time to the
+zone against k max(t_L, t_R)) and the true surface clearance over time (matplotlib, Agg, no
+global pyplot state)."""
 
 from __future__ import annotations
 
@@ -7,7 +10,9 @@ import io
 
 import numpy as np
 
-__all__ = ["track_png"]
+__all__ = ["track_png", "avoid_png"]
+
+AVOID_STATES = ["clear", "watch", "avoid", "emergency", "depth"]
 
 
 def track_png(scn, rec, world) -> bytes:
@@ -58,6 +63,44 @@ def track_png(scn, rec, world) -> bytes:
     az.set_ylabel("depth z (m)")
     az.set_title("depth over time (targets dashed, reached *)", fontsize=9)
     az.legend(loc="lower right", fontsize=7)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def avoid_png(scn, rec, tele, start_t) -> bytes:
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 6.4))
+    a1, a2, a3 = fig.add_subplot(3, 1, 1), fig.add_subplot(3, 1, 2), fig.add_subplot(3, 1, 3)
+    av = np.asarray(tele.avoid, dtype=float) if tele.avoid else np.zeros((0, 6))
+    if len(av):
+        a1.step(av[:, 0], av[:, 1], where="post", color="tab:purple")
+        fin = lambda v: np.where(np.isfinite(v), v, np.nan)  # noqa: E731
+        a2.plot(av[:, 0], fin(av[:, 2]), ".", ms=3, color="tab:red", label="time to the zone t_zone")
+        a2.plot(av[:, 0], fin(np.maximum(av[:, 3], av[:, 4])), ".", ms=3, color="tab:blue",
+                label="max(t_L, t_R)")
+    a1.set_yticks(range(len(AVOID_STATES)))
+    a1.set_yticklabels(AVOID_STATES, fontsize=7)
+    a1.set_ylim(-0.5, len(AVOID_STATES) - 0.5)
+    a1.set_title(f"{scn.path.name}: avoidance ({scn.sim.avoid}) as the robot reported it", fontsize=9)
+    a2.set_ylim(0, 15)
+    a2.set_ylabel("s")
+    a2.legend(loc="upper right", fontsize=7)
+    cl = np.asarray(rec.clearance, dtype=float) if rec.clearance else np.zeros((0, 2))
+    if len(cl):
+        a3.plot(cl[:, 0], cl[:, 1], lw=1.0, color="tab:green", label="true surface clearance (nearest obstacle)")
+        a3.axhline(0.0, color="tab:red", lw=0.8, label="contact")
+        a3.set_ylim(min(-0.05, float(cl[:, 1].min()) - 0.05), min(2.0, float(cl[:, 1].max()) + 0.1))
+    a3.set_xlabel("t (s)")
+    a3.set_ylabel("m")
+    a3.legend(loc="upper right", fontsize=7)
+    for ax in (a1, a2, a3):
+        if start_t is not None:
+            ax.axvline(start_t, color="0.6", lw=0.6, ls=":")
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)

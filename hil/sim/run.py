@@ -89,9 +89,13 @@ class _Telemetry:
         self.local_pos = None               # (t, (x, y, z) estimate, (x, y, z) truth)
         self.reached: dict[int, float] = {}
         self.texts: list[tuple[float, str]] = []
+        self.avoid: list[tuple] = []        # SUR_AVOIDANCE: (t, state, t_zone, t_left, t_right, clearance)
 
     def __call__(self, t: float, m) -> None:
         kind = m.get_type()
+        if kind == "SUR_AVOIDANCE":
+            self.avoid.append((t, int(m.state), m.t_zone, m.t_left, m.t_right, m.clearance))
+            return
         if kind == "SUR_STATUS":
             self.mode = m.mode
             self.step_cycles.append(int(m.step_cycles))
@@ -132,6 +136,7 @@ class _Recorder:
         self.path_length = 0.0
         self._last_p = None
         self.targets: list[dict] = []       # {seq, p, radius, miss, t}
+        self.clearance: list[tuple[float, float]] = []   # (t, the smallest true surface clearance)
         self._sample(world)
         self._sample_obstacles(world)
 
@@ -160,7 +165,10 @@ class _Recorder:
         if w.k % self.obst_every == 0:
             self._sample_obstacles(w)
         if w.env.obstacles:
-            for i, c in enumerate(w.env.clearances(p, w.t)):
+            cl = w.env.clearances(p, w.t)
+            if w.k % self.truth_every == 0:
+                self.clearance.append((w.t, float(min(cl))))
+            for i, c in enumerate(cl):
                 self.min_clearance = min(self.min_clearance, c)
                 if c < 0.0 and not self._in_contact[i]:
                     self._in_contact[i] = True
@@ -422,8 +430,10 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
     }
     _write_csv(out / "truth.csv", TRUTH_COLUMNS, rec.truth)
     _write_csv(out / "obstacles.csv", OBSTACLE_COLUMNS, rec.obstacles)
-    from .plots import track_png
+    from .plots import avoid_png, track_png
     (out / "track.png").write_bytes(track_png(scn, rec, world))
+    if world.env.obstacles:
+        (out / "avoid.png").write_bytes(avoid_png(scn, rec, tele, start_t))
     (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     return report
 

@@ -223,7 +223,8 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
         if (age > OBST_KEEP_MS * 0.001f) {
             age = OBST_KEEP_MS * 0.001f;
         }
-        float ox = o->p[0] + o->v[0] * age, oy = o->p[1] + o->v[1] * age;
+        float ea = age < AVOID_EXTRAP_S ? age : AVOID_EXTRAP_S; /* beyond it the zone grows instead */
+        float ox = o->p[0] + o->v[0] * ea, oy = o->p[1] + o->v[1] * ea;
         float gap = AVOID_R_B_M + o->half_height_m + c->margin_m;
         float zr = c->margin_m + AVOID_R_B_M + o->radius_m;
         /* a static obstacle on the current target: the robot cannot get there without touching */

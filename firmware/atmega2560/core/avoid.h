@@ -61,6 +61,7 @@
 #define AVOID_STATIC_MPS 0.03f   /* slower than this an obstacle counts as static */
 #define AVOID_SKIP_S 1.0f        /* an occupied target is confirmed for this long */
 #define AVOID_LOOK_S 2.0f        /* a candidate velocity must keep the robot in the volume this long */
+#define AVOID_EXTRAP_S 3.0f      /* an unseen obstacle moves on with its velocity this long at most */
 #define AVOID_EPS_MPS 0.01f      /* a boundary velocity is aimed this far outside the cone */
 #define AVOID_FLIP_N 3u           /* ... or it is blocked and the other free for this many updates */
 

@@ -2,6 +2,7 @@
 #include "obst.h"
 
 #include <string.h>
+#include "avoid.h"
 #include "fmath.h"
 
 void obst_init(obst_table_t *t)
@@ -46,7 +47,16 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
         t->dropped++;
         return;
     }
-    obst_t *slot = NULL, *free_slot = NULL, *oldest = NULL;
+    float dt = (float)age * 0.001f;
+    float pw[3], vw[3];
+    to_world(n, pb, pw);
+    to_world(n, vb, vw);
+    const float robot[3] = {n->x - n->vx * dt, n->y - n->vy * dt, n->z - n->vz * dt};
+    for (uint8_t k = 0; k < 3u; k++) {
+        pw[k] += robot[k];
+    }
+    obst_t *slot = NULL, *free_slot = NULL, *oldest = NULL, *near = NULL;
+    float near_d2 = F_INF;
     for (uint8_t i = 0; i < OBST_MAX; i++) {
         obst_t *o = &t->o[i];
         if (o->used && o->id == r->id) {
@@ -56,6 +66,25 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
         } else if (o->used && (oldest == NULL || (int32_t)(o->t_ms - oldest->t_ms) < 0)) {
             oldest = o;
         }
+        /* the same obstacle under another track id: an entry the camera no longer reports
+         * (lost, or out of view) where this report is, or one reported now whose centre is
+         * within the larger radius of this one's (solids do not overlap: the camera split a
+         * blob into two tracks) */
+        if (o->used && o->id != r->id) {
+            uint32_t quiet = r->time_boot_ms - o->t_ms;
+            float ta = (float)quiet * 0.001f;
+            if (ta > AVOID_EXTRAP_S) {
+                ta = AVOID_EXTRAP_S;
+            }
+            float ex = o->p[0] + o->v[0] * ta - pw[0], ey = o->p[1] + o->v[1] * ta - pw[1];
+            float gate = quiet > OBST_ASSOC_QUIET_MS ? o->radius_m + r->radius + OBST_ASSOC_M
+                                                     : (o->radius_m > r->radius ? o->radius_m : r->radius);
+            float d2 = ex * ex + ey * ey;
+            if (d2 < gate * gate && d2 < near_d2) {
+                near = o;
+                near_d2 = d2;
+            }
+        }
     }
     if (r->flags & SUR_OBSTACLE_FLAGS_LOST) {
         if (slot != NULL) {
@@ -63,20 +92,42 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
         }
         return;
     }
-    if (slot == NULL) {
+    bool fresh = false;
+    if (slot == NULL && near != NULL) {
+        slot = near; /* re-acquired */
+    } else if (slot == NULL) {
         slot = free_slot != NULL ? free_slot : oldest; /* full: the stalest track gives way */
         if (free_slot == NULL) {
             t->dropped++;
         }
+        fresh = true;
     }
-    float dt = (float)age * 0.001f;
-    float pw[3], vw[3];
-    to_world(n, pb, pw);
-    to_world(n, vb, vw);
-    const float robot[3] = {n->x - n->vx * dt, n->y - n->vy * dt, n->z - n->vz * dt};
-    for (uint8_t k = 0; k < 3u; k++) {
-        slot->p[k] = robot[k] + pw[k];
-        slot->v[k] = vw[k];
+    /* Position and velocity over the water: an alpha-beta filter on the W positions (the
+     * robot's own pose at each frame is known here at 50 Hz, better than the camera's motion
+     * compensation from 10 Hz telemetry while the robot turns); a new track starts from the
+     * camera's velocity when it is plausible, a track seen again after a gap at the report. */
+    float ft = fresh ? 0.0f : (float)(uint32_t)(r->time_boot_ms - slot->t_ms) * 0.001f;
+    if (fresh) {
+        float s2 = vw[0] * vw[0] + vw[1] * vw[1];
+        bool plausible = s2 < OBST_V_MAX_MPS * OBST_V_MAX_MPS;
+        for (uint8_t k = 0; k < 3u; k++) {
+            slot->p[k] = pw[k];
+            slot->v[k] = plausible && k < 2u ? vw[k] : 0.0f;
+        }
+    } else if (ft > 0.005f && ft < OBST_GAP_S) {
+        float inv = 1.0f / ft;
+        for (uint8_t k = 0; k < 2u; k++) {
+            float pred = slot->p[k] + slot->v[k] * ft;
+            float e = pw[k] - pred;
+            slot->p[k] = pred + OBST_ALPHA * e;
+            slot->v[k] += OBST_BETA * inv * e;
+        }
+        slot->p[2] += OBST_ALPHA * (pw[2] - slot->p[2]);
+        slot->v[2] = 0.0f;
+    } else {
+        for (uint8_t k = 0; k < 3u; k++) {
+            slot->p[k] = pw[k];
+        }
     }
     slot->radius_m = r->radius;
     slot->half_height_m = r->half_height;
@@ -84,7 +135,9 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
     slot->sigma_vel_mps = r->sigma_vel;
     slot->t_ms = r->time_boot_ms;
     slot->id = r->id;
-    slot->flags = r->flags;
+    float sp2 = slot->v[0] * slot->v[0] + slot->v[1] * slot->v[1];
+    slot->flags = (uint8_t)((r->flags & (uint8_t)~SUR_OBSTACLE_FLAGS_DYNAMIC)
+                            | (sp2 > OBST_DYNAMIC_MPS * OBST_DYNAMIC_MPS ? SUR_OBSTACLE_FLAGS_DYNAMIC : 0u));
     slot->used = true;
     slot->lost = false;
     t->reports++;

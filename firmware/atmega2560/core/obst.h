@@ -5,6 +5,11 @@
  * its last report (at once when the camera says the track is lost). The camera is silent
  * when nothing (no HEARTBEAT, no report) came for OBST_SILENT_MS.
  *
+ * A new camera track where an entry went quiet (the camera lost it, or it left the view and
+ * came back) takes that entry over (OBST_ASSOC_M). Position and velocity over the water come
+ * from an alpha-beta filter of the entry's W positions (OBST_ALPHA, OBST_BETA); a new track
+ * starts from the camera's velocity when it is below OBST_V_MAX_MPS. DYNAMIC is set from it.
+ *
  * The pose at the frame's time: the present estimate moved back along the robot's velocity
  * by the report's age (at most OBST_MAX_AGE_MS: an older report is dropped); the attitude
  * is the present one (it changes little in the camera's 50..100 ms latency). B -> W: the
@@ -26,6 +31,13 @@
 #define OBST_VIEW_TAN 0.577f   /* tan 30 deg: well inside the 90 deg field of view */
 #define OBST_VIEW_NEAR_M 0.40f
 #define OBST_VIEW_FAR_M 2.50f
+#define OBST_ASSOC_M 0.25f        /* a new track this near a quiet entry is the same obstacle */
+#define OBST_ASSOC_QUIET_MS 150u  /* ... an entry not reported for this long */
+#define OBST_ALPHA 0.3f           /* alpha-beta filter of the W positions, per report */
+#define OBST_BETA 0.03f
+#define OBST_GAP_S 0.5f           /* a longer gap restarts the position at the report */
+#define OBST_V_MAX_MPS 0.30f      /* a new track's camera velocity above this is not believed */
+#define OBST_DYNAMIC_MPS 0.04f    /* the table's DYNAMIC flag: the filtered speed above this */
 
 typedef struct {
     float p[3], v[3];          /* W */
