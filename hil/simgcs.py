@@ -38,6 +38,22 @@ class SimGcs:
         self.bytes_up = 0    # bytes put on the robot's USART0
         self.bytes_down = 0  # bytes taken from it
 
+    def sign(self, key: bytes | None, link_id: int = 0, timestamp: int | None = None,
+             allow_unsigned: bool = False) -> None:
+        """MAVLink 2 signing with pymavlink's implementation: what this station sends is
+        signed with key (32 bytes) on stream link_id from timestamp (10 us since 2015;
+        default: now), and the robot's frames must carry good signatures (unless
+        allow_unsigned). The sender and the parser share one signing state, so the timestamp
+        follows the robot's, as in mavutil. key None: back to unsigned."""
+        sg = self.tx.signing
+        if key is None:
+            sg.secret_key, sg.sign_outgoing, sg.allow_unsigned_callback = None, False, None
+        else:
+            sg.secret_key, sg.sign_outgoing, sg.link_id = bytes(key), True, link_id
+            sg.timestamp = signing_now() if timestamp is None else timestamp
+            sg.allow_unsigned_callback = (lambda mav, msgid: True) if allow_unsigned else None
+        self.rx.signing = sg
+
     # ---- bytes and messages
     def send(self, msg) -> None:
         self.send_raw(msg.pack(self.tx))
@@ -138,6 +154,12 @@ class SimGcs:
             out.append(item_tuple(it))
         self.send(mavlink.MAVLink_mission_ack_message(1, 1, 0, 0))
         return out
+
+
+def signing_now() -> int:
+    """MAVLink 2 signing's timestamp now: 10 us units since 2015-01-01 UTC (as mavutil)."""
+    import time
+    return int((time.time() - 1420070400) * 100_000)
 
 
 def _imu_at_rest() -> bytes:

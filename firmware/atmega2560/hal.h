@@ -131,6 +131,11 @@ uint8_t hal_reset_cause(void);
  * watchdog bite). Returns; the reset happens later from the port's main loop. */
 void hal_request_reset(void);
 
+/* True when the key-clear jumper is fitted (read once, at boot: the core then removes the
+ * MAVLink signing key, sign.h). AVR: pin D53 (PB0) with its pull-up, jumpered to the GND
+ * pin beside it. */
+bool hal_key_jumper(void);
+
 /* Stack bytes never touched since boot (paint high-water); 0 where not measured. */
 uint16_t hal_stack_free(void);
 

@@ -29,6 +29,16 @@
       <entry value="3" name="SUR_AVOID_STATE_EMERGENCY"><description>Emergency zone: immediate avoidance.</description></entry>
       <entry value="4" name="SUR_AVOID_STATE_DEPTH"><description>Avoiding by a depth change.</description></entry>
     </enum>
+    <enum name="SUR_SIGNING_STATE">
+      <description>MAVLink 2 signing on the host link (docs/firmware.md, "Signing").</description>
+      <entry value="0" name="SUR_SIGNING_STATE_NONE"><description>No key: every message is obeyed, nothing is signed.</description></entry>
+      <entry value="1" name="SUR_SIGNING_STATE_ACTIVE"><description>A key is set: messages that change state must be signed with it; outgoing frames are signed.</description></entry>
+      <entry value="2" name="SUR_SIGNING_STATE_LOCKED"><description>The key record in EEPROM is damaged (a write cut short): nothing that changes state is obeyed until the jumper removes the key.</description></entry>
+    </enum>
+    <enum name="SUR_SIGNING_FLAGS" bitmask="true">
+      <entry value="1" name="SUR_SIGNING_FLAGS_JUMPER"><description>The key was removed at this boot by the key-clear jumper.</description></entry>
+      <entry value="2" name="SUR_SIGNING_FLAGS_WRITING"><description>A key install or removal is being written to EEPROM.</description></entry>
+    </enum>
   </enums>
   <messages>
     <message id="43000" name="SUR_OBSTACLE">
@@ -90,6 +100,18 @@
       <field type="uint16_t" name="age_ms" units="ms">Time since the last report of this obstacle.</field>
       <field type="uint8_t" name="id">The camera's track id.</field>
       <field type="uint8_t" name="flags" enum="SUR_OBSTACLE_FLAGS" display="bitmask">SUR_OBSTACLE_FLAGS.</field>
+    </message>
+    <message id="43009" name="SUR_SIGNING">
+      <description>MAVLink 2 signing state and the messages it refused since boot, sent at 1 Hz.</description>
+      <field type="uint64_t" name="timestamp" units="">The robot's signing timestamp (10 us units since 2015-01-01).</field>
+      <field type="uint32_t" name="accepted">Signed messages that change state, verified and obeyed.</field>
+      <field type="uint16_t" name="refused_unsigned">Messages that change state, refused: not signed.</field>
+      <field type="uint16_t" name="refused_bad">Refused: signed with another key (or damaged).</field>
+      <field type="uint16_t" name="refused_replay">Refused: timestamp not newer than the last of its stream, not above the boot floor, or more than a minute old.</field>
+      <field type="uint16_t" name="refused_other">Refused: no key to verify with (locked), no free stream, or a timestamp beyond the stored lease (retry once it is renewed).</field>
+      <field type="uint8_t" name="state" enum="SUR_SIGNING_STATE">SUR_SIGNING_STATE.</field>
+      <field type="uint8_t" name="flags" enum="SUR_SIGNING_FLAGS" display="bitmask">SUR_SIGNING_FLAGS.</field>
+      <field type="uint8_t" name="streams">Signing streams (sysid, compid, link id) seen since the key was loaded.</field>
     </message>
   </messages>
 </mavlink>

@@ -421,6 +421,10 @@ class AvrSim:
         the Mega's stk500v2 bootloader leaves it (it reads and clears MCUSR itself)."""
         self._lib.avrs_set_bootloader_clears_mcusr(self._core(), 1 if on else 0)
 
+    def key_jumper(self, fitted: bool) -> None:
+        """Harness: the key-clear jumper (PB0 = D53 to GND), read by the firmware at boot."""
+        self._lib.avrs_key_jumper(self._core(), 1 if fitted else 0)
+
     def set_millis(self, ms: int) -> None:
         """Harness: moves the robot firmware's clock so that hal_millis() reads about ms (to
         the 20 ms tick; the firmware keeps its tick count in the variable `ticks`)."""

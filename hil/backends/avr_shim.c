@@ -153,6 +153,7 @@ struct avrs {
     uint32_t resets;
     int bootloader_clears_mcusr;
     int mcusr_clear_pending;
+    int key_jumper;             /* harness: the key-clear jumper on PB0 (D53) to GND */
 
     /* Actuator pulses on port A (PA0..PA7): rising-edge cycle and last complete width. */
     uint64_t pwm_rise[AVRS_PWM_PINS];
@@ -335,6 +336,43 @@ static void arm_timers(struct avrs *s)
         avr_cycle_timer_register(avr, s->deadline - avr->cycle, deadline_timer, s);
 }
 
+#include <simavr/avr_ioport.h>
+
+/* The level an external circuit holds on PB0: low with the key-clear jumper fitted, high
+ * (the pull-up) without. Set as the pin's input level and in PINB itself (simavr 1.6 does not
+ * model pull-ups), again after every reset. */
+/* simavr raises an input pin to its PORT bit when the pull-up is switched on: the jumper,
+ * when fitted, pulls it down again after that. */
+static avr_cycle_count_t key_jumper_pull_down(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    struct avrs *s = param;
+    (void)when;
+    if (s->key_jumper)
+        avr->data[0x23] &= (uint8_t)~1u; /* PINB0 */
+    return 0;
+}
+
+static void key_jumper_notify(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    struct avrs *s = param;
+    (void)irq;
+    /* The port's own hook (which sets PINB) runs after this one and a raise from inside a
+     * hook is ignored: pull the pin down a cycle later, long before the firmware reads it. */
+    if (s->key_jumper && value)
+        avr_cycle_timer_register(s->avr, 1, key_jumper_pull_down, s);
+}
+
+static void apply_key_jumper(struct avrs *s)
+{
+    avr_irq_t *pin = avr_io_getirq(s->avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 0);
+    if (pin)
+        avr_raise_irq(pin, s->key_jumper ? 0 : 1);
+    if (s->key_jumper)
+        s->avr->data[0x23] &= (uint8_t)~1u; /* PINB */
+    else
+        s->avr->data[0x23] |= 1u;
+}
+
 static void reset_hook(avr_t *avr)
 {
     struct avrs *s = avr->custom.data;
@@ -347,6 +385,7 @@ static void reset_hook(avr_t *avr)
         s->patch_active = 0;
     }
     memset(s->pwm_rise, 0, sizeof s->pwm_rise);
+    apply_key_jumper(s);
     arm_timers(s);
 }
 
@@ -582,6 +621,8 @@ avrs_t *avrs_new(const char *elf_path, const char *mmcu_default, uint32_t freq_d
                                 on_uart_xon, u);
     }
     attach_parts(s);
+    avr_irq_register_notify(avr_io_getirq(s->avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 0), key_jumper_notify, s);
+    apply_key_jumper(s);
     arm_timers(s);
     return s;
 }
@@ -864,6 +905,14 @@ int avrs_write_ram(avrs_t *s, uint32_t addr, const uint8_t *buf, int n)
 }
 
 void avrs_set_bootloader_clears_mcusr(avrs_t *s, int on) { s->bootloader_clears_mcusr = on; }
+
+void avrs_key_jumper(avrs_t *s, int fitted)
+{
+    ext_begin(s);
+    s->key_jumper = fitted;
+    apply_key_jumper(s);
+    ext_end(s);
+}
 
 int avrs_write_flash(avrs_t *s, uint32_t addr, const uint8_t *buf, int n)
 {

@@ -110,6 +110,10 @@ int avrs_patch_until_reset(avrs_t *s, uint32_t addr, const uint8_t *buf);
  * bootloader (which reads and clears it). */
 void avrs_set_bootloader_clears_mcusr(avrs_t *s, int on);
 
+/* Harness: the key-clear jumper (PB0 = D53 to GND) fitted or not; the firmware reads it at
+ * boot. Kept across resets; not fitted at start. */
+void avrs_key_jumper(avrs_t *s, int fitted);
+
 /* Harness: overwrites program memory at byte address addr (e.g. to inject a hang). */
 int avrs_write_flash(avrs_t *s, uint32_t addr, const uint8_t *buf, int n);
 

@@ -241,6 +241,11 @@ class NativeSim:
         with self._lock:
             self._lib.native_hang()
 
+    def key_jumper(self, fitted: bool) -> None:
+        """The key-clear jumper (hal_key_jumper), read by the firmware at its next boot."""
+        with self._lock:
+            self._lib.native_key_jumper(1 if fitted else 0)
+
     def set_millis(self, ms: int) -> None:
         """Harness: the firmware's hal_millis() reads ms now (to test the 2^32 ms wrap)."""
         with self._lock:

@@ -4,7 +4,7 @@
 
 #include <string.h>
 
-typedef char ee_map_fits[(APP_EE_END <= HAL_EEPROM_SIZE) ? 1 : -1];
+typedef char ee_map_fits[(APP_EE_END <= HAL_EEPROM_SIZE && APP_EE_MISSION == 464u) ? 1 : -1];
 
 #define FW_VERSION 0x00010000UL /* 0.1.0, MAVLink flight_sw_version layout major.minor.patch.type */
 
@@ -282,6 +282,9 @@ static void configure(app_t *a)
 
 static void handle_host(app_t *a, const mavlink_message_t *msg)
 {
+    if (!sign_check(&a->sign, msg)) {
+        return; /* refused by signing (counted), or SETUP_SIGNING */
+    }
     switch (msg->msgid) {
     case MAVLINK_MSG_ID_HEARTBEAT:
         if (mavlink_msg_heartbeat_get_type(msg) == MAV_TYPE_GCS) {
@@ -367,13 +370,14 @@ void app_init(app_t *a)
     configure(a);
     telem_init(&a->telem);
     a->param_stream = PARAM_COUNT;
+    sign_init(&a->sign, APP_EE_SIGN_META, APP_EE_SIGN_KEY, a->host.chan, hal_key_jumper());
 }
 
 bool app_busy(const app_t *a)
 {
     return a->tick_events || a->telem_due || mission_busy(&a->mission) || a->params.dirty || a->params.w_state != 0
         || a->param_stream < PARAM_COUNT
-        || a->reset_pending || a->ctl.sense.baro.in_flight || a->ctl.sense.cfg_step != 0 || hal_eeprom_pending() != 0;
+        || a->reset_pending || sign_busy(&a->sign) || a->ctl.sense.baro.in_flight || a->ctl.sense.cfg_step != 0 || hal_eeprom_pending() != 0;
 }
 
 static void send_reached(app_t *a, uint16_t seq)
@@ -465,7 +469,7 @@ void app_poll(app_t *a)
      * each link: frames per link per wake, bytes per call (link_recv), so that a link at
      * full line rate starves neither the other link nor the sensors. */
     sense_poll(&a->ctl.sense, hal_millis(), params_get(&a->params, PARAM_IMU_AUTOCFG) >= 0.5f);
-    uint8_t budget = 8;
+    uint8_t budget = sign_frames_per_poll(&a->sign, 8);
     while (budget-- && link_recv(&a->host, &a->msg)) {
         handle_host(a, &a->msg);
     }
@@ -488,6 +492,7 @@ void app_poll(app_t *a)
         }
     }
     params_poll(&a->params);
+    sign_poll(&a->sign, &a->host, now);
     if (a->param_stream < PARAM_COUNT && link_can_send(&a->host, MAVLINK_MSG_ID_PARAM_VALUE_LEN)) {
         send_param(a, (uint8_t)a->param_stream++);
     }

@@ -17,14 +17,18 @@
 #include "mission.h"
 #include "obst.h"
 #include "params.h"
+#include "sign.h"
 #include "telem.h"
 
 #define APP_TICK_HZ 50u
 
-/* EEPROM map: parameters (two slots), then the mission (two slots). */
+/* EEPROM map: parameters (two slots), the signing record, the mission (two slots, at 464 as
+ * before signing), the signing key (the last 32 bytes). */
 #define APP_EE_PARAMS 0u
-#define APP_EE_MISSION (APP_EE_PARAMS + 2u * PARAMS_SLOT_BYTES)
-#define APP_EE_END (APP_EE_MISSION + 2u * MSTORE_SLOT_BYTES)
+#define APP_EE_SIGN_META (APP_EE_PARAMS + 2u * PARAMS_SLOT_BYTES)
+#define APP_EE_MISSION (APP_EE_SIGN_META + SIGN_META_BYTES)
+#define APP_EE_SIGN_KEY (APP_EE_MISSION + 2u * MSTORE_SLOT_BYTES)
+#define APP_EE_END (APP_EE_SIGN_KEY + SIGN_KEY_BYTES)
 
 typedef struct {
     link_t host;            /* USART0 */
@@ -47,6 +51,7 @@ typedef struct {
     telem_t telem;
     uint8_t tick_events;    /* CTL_EV_* of ticks whose messages app_poll has not sent yet */
     uint8_t telem_due;      /* ticks whose telemetry app_poll has not sent yet */
+    sign_t sign;            /* MAVLink 2 signing of the host link */
 } app_t;
 
 void app_init(app_t *a);

@@ -37,12 +37,13 @@ bool link_recv(link_t *l, mavlink_message_t *msg)
 
 bool link_can_send(const link_t *l, uint8_t payload_len)
 {
-    return hal_uart_tx_free(l->uart) >= (size_t)MAVLINK_NUM_NON_PAYLOAD_BYTES + payload_len;
+    size_t sig = m_mavlink_status[l->chan].signing != NULL ? MAVLINK_SIGNATURE_BLOCK_LEN : 0u;
+    return hal_uart_tx_free(l->uart) >= (size_t)MAVLINK_NUM_NON_PAYLOAD_BYTES + payload_len + sig;
 }
 
 bool link_send(const link_t *l, const mavlink_message_t *msg)
 {
-    uint8_t buf[MAVLINK_NUM_NON_PAYLOAD_BYTES + MAVLINK_MAX_PAYLOAD_LEN];
+    uint8_t buf[MAVLINK_NUM_NON_PAYLOAD_BYTES + MAVLINK_MAX_PAYLOAD_LEN + MAVLINK_SIGNATURE_BLOCK_LEN];
     uint16_t n = mavlink_msg_to_send_buffer(buf, msg);
     return hal_uart_write(l->uart, buf, n) == n;
 }

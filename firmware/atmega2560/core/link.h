@@ -41,7 +41,8 @@ static inline bool link_for_us(uint8_t target_system, uint8_t target_component)
         && (target_component == SUR_COMPID || target_component == MAV_COMP_ID_ALL);
 }
 
-/* Room check before packing: true when a frame with this payload length fits now. */
+/* Room check before packing: true when a frame with this payload length fits now (with the
+ * 13-byte signature when the channel signs, sign.h). */
 bool link_can_send(const link_t *l, uint8_t payload_len);
 
 #endif /* SUR_LINK_H */

@@ -2,6 +2,9 @@
 #include "mav.h"
 #include "hal.h"
 
+/* The generated helpers (finalize, parse, sign), defined here once (MAVLINK_SEPARATE_HELPERS). */
+#include "mavlink_helpers.h"
+
 mavlink_status_t m_mavlink_status[MAVLINK_COMM_NUM_BUFFERS];
 
 #define ENTRY(NAME) { MAVLINK_MSG_ID_##NAME, MAVLINK_MSG_ID_##NAME##_CRC, \
@@ -24,6 +27,7 @@ static const SUR_FLASH mavlink_msg_entry_t rx_entries[] = {
     ENTRY(MISSION_ITEM_INT),
     ENTRY(COMMAND_LONG),
     ENTRY(SUR_OBSTACLE),
+    ENTRY(SETUP_SIGNING),
 };
 
 /* Every message packed by the firmware must fit the shrunken payload buffer. */
@@ -32,6 +36,7 @@ FITS(HEARTBEAT); FITS(PARAM_VALUE); FITS(PARAM_SET); FITS(MISSION_ITEM); FITS(MI
 FITS(MISSION_COUNT); FITS(MISSION_ACK); FITS(MISSION_REQUEST_INT); FITS(MISSION_CURRENT);
 FITS(MISSION_ITEM_REACHED); FITS(COMMAND_LONG); FITS(COMMAND_ACK); FITS(STATUSTEXT);
 FITS(ATTITUDE); FITS(LOCAL_POSITION_NED); FITS(SUR_OBSTACLE); FITS(SUR_STATUS); FITS(SUR_AVOIDANCE);
+FITS(SETUP_SIGNING); FITS(SUR_SIGNING);
 FITS(SERVO_OUTPUT_RAW); FITS(SCALED_PRESSURE); FITS(ESTIMATOR_STATUS); FITS(SUR_TRACK);
 /* AUTOPILOT_VERSION (78 bytes with extensions) is sent with its 60-byte base only. */
 typedef char fits_AUTOPILOT_VERSION_MIN[(MAVLINK_MSG_ID_AUTOPILOT_VERSION_MIN_LEN <= MAVLINK_MAX_PAYLOAD_LEN) ? 1 : -1];

@@ -59,7 +59,7 @@ typedef enum {
 } param_id_t;
 
 #define PARAM_NAME_LEN 16u
-#define PARAMS_SLOT_BYTES (8u + 4u * 56u) /* header + room for 56 values */
+#define PARAMS_SLOT_BYTES (8u + 4u * 54u) /* header + room for 54 values (the signing record follows) */
 
 typedef struct {
     float v[PARAM_COUNT];

@@ -215,6 +215,10 @@ int main(void)
     for (;;) {
         watchdog_feed();
         while (tick_pending) {
+            /* Fed per step too: a busy second (signed frames cost ~110 000 cycles each)
+             * can keep ticks pending for longer than the 64 ms timeout while every step
+             * completes; a hang inside one still starves it. */
+            watchdog_feed();
             ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { tick_pending--; }
             uint32_t t0 = now_counts();
             GPIOR0 = 1;

@@ -223,6 +223,18 @@ uint16_t hal_eeprom_pending(void)
     return (uint16_t)((eq_head - eq_tail) + (ee_due_ns ? 1u : 0u));
 }
 
+static int key_jumper; /* harness: the key-clear jumper, read by the firmware at boot */
+
+bool hal_key_jumper(void)
+{
+    return key_jumper != 0;
+}
+
+void native_key_jumper(int fitted)
+{
+    key_jumper = fitted;
+}
+
 uint8_t hal_reset_cause(void)
 {
     return reset_cause;

@@ -79,4 +79,8 @@ void native_wire_baud(uint8_t uart, uint32_t baud);
 enum { NATIVE_TEAR_NONE = 0, NATIVE_TEAR_ERASED = 1, NATIVE_TEAR_HALF = 2 };
 void native_eeprom_cut(int32_t after_bytes, int mode);
 
+/* Harness: the key-clear jumper (hal_key_jumper) fitted or not; the firmware reads it at its
+ * next power on or reset. Kept across resets. */
+void native_key_jumper(int fitted);
+
 #endif /* SUR_NATIVE_H */
