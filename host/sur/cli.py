@@ -6,6 +6,12 @@
     sur arm | disarm | start --port URL         COMMAND_LONG, waits for the COMMAND_ACK
     sur stop --port URL [--disarm]              hold (MAV_CMD_DO_PAUSE_CONTINUE 0), then disarm
     sur monitor --port URL [--tlog FILE] [--duration S] [--reset]
+    sur key new FILE [--force]                  a random MAVLink 2 signing key (hex, mode 0600)
+    sur key install --port URL --key FILE [--old-key FILE]   SETUP_SIGNING, proven by a signed round trip
+    sur key remove --port URL --key FILE        the robot's key removed (a SETUP_SIGNING of zeros)
+    every command that talks to the robot takes --key FILE: it then signs what it sends and
+    checks the robot's signatures (FILE: 64 hex digits, or a passphrase as MAVProxy's
+    `signing setup PASSPHRASE`, whose SHA-256 is the key)
     sur camera deploy --drive PATH             (the OpenMV scripts onto the camera's USB drive)
     sur plan ... / sur bench planners ...      (from sur.plan.cli)
 
@@ -26,7 +32,7 @@ import os
 import sys
 import tempfile
 
-from . import command, mission, monitor, wpl
+from . import command, keys, mission, monitor, wpl
 from .errors import InputFileError, LinkTimeout, SurError, UsageError
 from .link import DEFAULT_BAUD, Link
 from .plan import cli as plan_cli
@@ -59,7 +65,10 @@ class Session:
     def open(self, args, heartbeat_timeout_s: float | None = None) -> Link:
         """Open the port. With --no-reset on a device where DTR applies, also wait for the
         robot (HEARTBEAT, then SUR_STATUS) and warn when it rebooted anyway."""
+        key = keys.read_key_file(args.key) if getattr(args, "key", None) else None  # before the port
         self.link = Link(args.port, baudrate=args.baud, reset=args.reset)
+        if key is not None:
+            self.link.setup_signing(key)
         if heartbeat_timeout_s is not None and not self.link.reset and self.link.dtr_applies:
             self.link.wait_heartbeat(heartbeat_timeout_s)
             self.check_boot(wait_s=1.5)
@@ -113,9 +122,13 @@ class ProgressBar:
             self.stream.flush()
 
 
-def _port_args(p: argparse.ArgumentParser, reset: bool) -> None:
+def _port_args(p: argparse.ArgumentParser, reset: bool, key: bool = True) -> None:
     p.add_argument("--port", required=True, metavar="URL",
                    help="serial port or pyserial URL (/dev/ttyUSB0, /dev/pts/N, socket://host:port)")
+    if key:
+        p.add_argument("--key", metavar="FILE", default=None,
+                       help="MAVLink 2 signing key file (64 hex digits, or a passphrase as MAVProxy's "
+                            "`signing setup`): sign what we send, check what the robot sends")
     p.add_argument("--baud", type=int, default=DEFAULT_BAUD, help="baud rate (default %(default)s)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--reset", dest="reset", action="store_true",
@@ -363,6 +376,48 @@ def do_camera(args, session: Session) -> int:
     return do_camera_deploy(args, session)
 
 
+def do_key(args, session: Session) -> int:
+    if args.key_cmd == "new":
+        keys.write_key_file(args.file, keys.new_key(), force=args.force)
+        print(f"wrote a new signing key to {args.file} (mode 0600); install it with "
+              f"`sur key install --port URL --key {args.file}`")
+        return 0
+    key = keys.read_key_file(args.key)
+    old = keys.read_key_file(args.old_key) if getattr(args, "old_key", None) else None
+    session.link = link = Link(args.port, baudrate=args.baud, reset=args.reset)
+    t = dict(timeout_s=args.timeout, retries=args.retries, heartbeat_timeout_s=args.heartbeat_timeout or 3.0)
+    if args.key_cmd == "install":
+        keys.install(link, key, old_key=old, **t)
+        print(f"installed the signing key of {args.key} on system {link.target_system} ({args.port}); "
+              "a signed command was accepted")
+        return 0
+    link.setup_signing(key, allow_unsigned=True)
+    keys.remove(link, **t)
+    print(f"removed the signing key of system {link.target_system} ({args.port}): it obeys unsigned messages again")
+    return 0
+
+
+def _key_parser(p):
+    sub = p.add_subparsers(dest="key_cmd", required=True, metavar="ACTION")
+    n = sub.add_parser("new", help="write a random 32-byte signing key (64 hex digits, mode 0600)")
+    n.add_argument("file", metavar="FILE")
+    n.add_argument("--force", action="store_true", help="replace an existing file")
+    for name, text in (("install", "send the key with SETUP_SIGNING; a signed round trip proves it took"),
+                       ("remove", "remove the robot's key (SETUP_SIGNING of zeros, signed with --key)")):
+        i = sub.add_parser(name, help=text, description=text)
+        _port_args(i, reset=False, key=False)
+        i.add_argument("--key", required=True, metavar="FILE",
+                       help="the key file (64 hex digits, or a passphrase as MAVProxy's `signing setup`)")
+        if name == "install":
+            i.add_argument("--old-key", metavar="FILE", default=None,
+                           help="the key the robot holds now (a new key must be signed with it)")
+        i.add_argument("--timeout", type=_positive, default=3.0, metavar="S",
+                       help="seconds to wait for the proof before resending (default %(default)s)")
+        i.add_argument("--retries", type=_nonneg_int, default=2, metavar="N", help="resends (default %(default)s)")
+        i.add_argument("--heartbeat-timeout", type=_positive, default=None, metavar="S",
+                       help="seconds to wait for the robot's first HEARTBEAT (default 3)")
+
+
 # name -> (handler, argparse factory, help)
 COMMANDS = {
     "upload": (do_upload, _upload_parser, "write a mission file to the robot"),
@@ -374,6 +429,7 @@ COMMANDS = {
     "stop": (do_stop, _stop_parser, "hold position and depth (MAV_CMD_DO_PAUSE_CONTINUE 0)"),
     "monitor": (do_monitor, _monitor_parser, "live telemetry view; sends nothing to the robot"),
     "camera": (do_camera, _camera_parser, "the OpenMV camera's scripts (deploy)"),
+    "key": (do_key, _key_parser, "MAVLink 2 signing keys: new, install, remove"),
 }
 
 
@@ -400,7 +456,11 @@ def main(argv=None) -> int:
             return e.code if isinstance(e.code, int) else 2
         return int(args.func(args) or 0)
     except SurError as e:
-        print(f"{PROG}: {e}", file=sys.stderr)
+        text = str(e)
+        hint = session.link.signing_hint() if isinstance(e, LinkTimeout) and session.link is not None else ""
+        if hint and hint not in text:
+            text += f" ({hint})"
+        print(f"{PROG}: {text}", file=sys.stderr)
         return e.exit_code
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

@@ -54,3 +54,15 @@ class CommandRejected(SurError):
     def __init__(self, message, result=None):
         super().__init__(message)
         self.result = result  # the sur.command.CommandResult
+
+
+class KeyFileError(SurError):
+    """A signing key file that is missing, unreadable, empty, or would be overwritten."""
+
+    exit_code = 8
+
+
+class SigningError(SurError):
+    """The robot did not take a signing key (or ignores us: a key is missing or wrong)."""
+
+    exit_code = 9

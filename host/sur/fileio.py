@@ -20,13 +20,13 @@ def read_text(path) -> str:
         raise InputFileError(f"{path}: cannot read: {e}") from None
 
 
-def _stage(path: str, data: bytes) -> str:
+def _stage(path: str, data: bytes, mode: int | None = None) -> str:
     d = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=d)
     try:
         umask = os.umask(0)
         os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # as open() would create it, not mkstemp's 0600
+        os.fchmod(fd, (0o666 & ~umask) if mode is None else mode)  # as open() would, unless told
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -40,17 +40,18 @@ def _stage(path: str, data: bytes) -> str:
     return tmp
 
 
-def write_all_or_nothing(files: list[tuple[str, bytes]]) -> None:
+def write_all_or_nothing(files: list[tuple[str, bytes]], mode: int | None = None) -> None:
     """Writes every (path, data): each into a temporary file beside it first, then renames
     them all into place, so that a failure leaves none of them written (new files are
-    taken back if a later rename fails)."""
+    taken back if a later rename fails). mode: the files' permissions (default: as open()
+    creates them under the umask), set before any byte is written."""
     for path, _ in files:
         if os.path.isdir(path):
             raise IsADirectoryError(errno.EISDIR, "it is a folder", str(path))
     staged, placed = [], []
     try:
         for path, data in files:
-            staged.append((_stage(str(path), data), str(path)))
+            staged.append((_stage(str(path), data, mode), str(path)))
         for tmp, path in staged:
             existed = os.path.exists(path)
             os.replace(tmp, path)
@@ -70,5 +71,5 @@ def write_all_or_nothing(files: list[tuple[str, bytes]]) -> None:
         raise
 
 
-def write_atomic(path, data: bytes) -> None:
-    write_all_or_nothing([(str(path), data)])
+def write_atomic(path, data: bytes, mode: int | None = None) -> None:
+    write_all_or_nothing([(str(path), data)], mode)

@@ -91,6 +91,9 @@ class Framer:
         self._errors = (mav_error, struct.error, ValueError, IndexError, TypeError)
         self.buf = bytearray()
         self.bad_frames = 0
+        self.signed_in = 0          # MAVLink 2 frames with a signature (good or not)
+        self.refused_unsigned = 0   # dropped: unsigned while we check signatures
+        self.refused_signature = 0  # dropped: a signature that is not ours, or a replay
 
     def feed(self, data: bytes) -> list:
         self.buf += data
@@ -120,12 +123,22 @@ class Framer:
                 continue
             if len(buf) < n:
                 return out
+            signed = buf[0] == self._STX2 and bool(buf[2] & 0x01)
             try:
                 msg = self.mav.decode(bytearray(buf[:n]))
-            except self._errors:
+            except self._errors as e:
+                if "signature" in str(e):  # pymavlink: "Invalid signature" (key set, frame not ours)
+                    if signed:
+                        self.refused_signature += 1
+                    else:
+                        self.refused_unsigned += 1
+                    self.signed_in += signed
+                    del buf[:n]
+                    continue
                 self.bad_frames += 1
                 del buf[:1]
                 continue
+            self.signed_in += signed
             del buf[:n]
             out.append(msg)
 
@@ -206,6 +219,51 @@ class Link:
         self.opened_at = self.clock()
         self.first_status = None  # (SUR_STATUS, monotonic time) of the robot's first status
         self._listeners: list[Callable[[object], None]] = []
+
+    # ------------------------------------------------------------------ signing
+    def setup_signing(self, key: bytes, *, timestamp: int | None = None, link_id: int = 0,
+                      allow_unsigned: bool = False) -> None:
+        """MAVLink 2 signing with ``key`` (32 bytes, sur.keys): every frame we send is signed
+        (timestamp: 10 us units since 2015, default now; it only moves forward), and the
+        robot's frames must carry a good signature (pymavlink's check; unsigned ones pass only
+        with ``allow_unsigned``). Our timestamp follows the robot's signed frames."""
+        from .keys import KEY_BYTES, timestamp_now
+        if len(key) != KEY_BYTES:
+            raise ValueError(f"a signing key is {KEY_BYTES} bytes, got {len(key)}")
+        sg = self.mav.signing
+        sg.secret_key = bytes(key)
+        sg.sign_outgoing = True
+        sg.link_id = link_id
+        sg.timestamp = max(timestamp_now() if timestamp is None else timestamp, sg.timestamp or 0)
+        sg.allow_unsigned_callback = (lambda mav, msgid: True) if allow_unsigned else None
+
+    def disable_signing(self) -> None:
+        sg = self.mav.signing
+        sg.secret_key = None
+        sg.sign_outgoing = False
+        sg.allow_unsigned_callback = None
+
+    @property
+    def signing(self) -> bool:
+        return self.mav.signing.secret_key is not None
+
+    def robot_signs_without_our_key(self) -> bool:
+        """The robot's frames are signed with a key we do not have (or we have none)."""
+        f = self._framer
+        return f.refused_signature > 0 or (not self.signing and f.signed_in > 0)
+
+    def signing_hint(self) -> str:
+        """Why the robot may be ignoring us, from what its frames showed; "" when nothing
+        points at signing."""
+        f = self._framer
+        if not self.signing and f.signed_in:
+            return "the robot signs its frames: its signing key is set; try --key FILE"
+        if self.signing and f.refused_signature:
+            return (f"{f.refused_signature} of the robot's frames were signed with another key: "
+                    "is --key the robot's key?")
+        if self.signing and f.refused_unsigned:
+            return "the robot's frames are not signed: it has no key (install one with `sur key install`)"
+        return ""
 
     def add_listener(self, fn: Callable[[object], None]) -> None:
         """Call ``fn(msg)`` with every packet parsed from the port (before any filtering,
@@ -308,10 +366,23 @@ class Link:
         """Wait for a HEARTBEAT of a vehicle (not a ground station) and take its system and
         component id as the target. Raises :class:`LinkTimeout` when none arrives."""
         gcs = self.dialect.MAV_TYPE_GCS
-        hb = self.recv("HEARTBEAT", timeout_s, pred=lambda m: m.type != gcs)
+        hb = None
+        deadline = self.clock() + timeout_s
+        while hb is None:
+            left = deadline - self.clock()
+            if left <= 0:
+                break
+            if self.signing and self._framer.refused_signature:
+                # The robot signs, but not so that we take it: after a power-off its timestamp
+                # is behind ours (pymavlink refuses a new stream a minute behind). A signed
+                # read-only request brings it ours (not a HEARTBEAT, which would make us a
+                # ground station for its host-link failsafe).
+                self.send(self.dialect.MAVLink_param_request_read_message(0, 0, b"", 0))
+            hb = self.recv("HEARTBEAT", min(left, 0.5) if self.signing else left, pred=lambda m: m.type != gcs)
         if hb is None:
+            hint = self.signing_hint()
             raise LinkTimeout(f"{self.name}: timeout: no HEARTBEAT from the robot within {timeout_s:g} s "
-                              f"(is it powered, on this port, at this baud rate?)")
+                              + (f"({hint})" if hint else "(is it powered, on this port, at this baud rate?)"))
         self.target_system = hb.get_srcSystem()
         self.target_component = hb.get_srcComponent()
         self.heartbeat = hb

@@ -62,6 +62,8 @@ static void activate(sign_t *s, uint64_t ts, uint32_t lease)
     s->mav.link_id = 0;
     s->mav.timestamp = ts;
     s->floor = ts;
+    s->sync_ts = ts;
+    s->sync_ms = s->now_ms;
     s->lease = lease;
     s->nstreams = 0;
     m_mavlink_status[s->chan].signing = &s->mav;
@@ -81,6 +83,8 @@ void sign_init(sign_t *s, uint16_t ee_meta, uint16_t ee_key, uint8_t chan, bool 
     s->ee_meta = ee_meta;
     s->ee_key = ee_key;
     s->chan = chan;
+    s->now_ms = hal_millis();
+    s->renew_ms = (uint32_t)(s->now_ms - SIGN_RENEW_MIN_MS); /* the first renewal may come at once */
     m_mavlink_status[chan].signing = NULL;
     uint8_t m[SIGN_META_BYTES];
     hal_eeprom_read(ee_meta, m, sizeof m);
@@ -184,6 +188,8 @@ uint8_t sign_verify(sign_t *s, const mavlink_message_t *msg)
     s->st[i].ts = ts;
     if (ts > s->mav.timestamp) {
         s->mav.timestamp = ts;
+        s->sync_ts = ts;
+        s->sync_ms = s->now_ms;
     }
     return SIGN_OK;
 }
@@ -237,7 +243,7 @@ bool sign_check(sign_t *s, const mavlink_message_t *msg)
         return true;
     }
     bool writes = sign_writes(msg->msgid);
-    if (!writes && !(msg->msgid == MAVLINK_MSG_ID_HEARTBEAT && (msg->incompat_flags & MAVLINK_IFLAG_SIGNED))) {
+    if (!writes && !(msg->incompat_flags & MAVLINK_IFLAG_SIGNED)) {
         return true;
     }
     uint8_t r = sign_verify(s, msg);
@@ -335,6 +341,14 @@ static void renew(sign_t *s, uint32_t now_ms)
 
 void sign_poll(sign_t *s, const link_t *host, uint32_t now_ms)
 {
+    s->now_ms = now_ms;
+    if (s->state == SUR_SIGNING_STATE_ACTIVE) {
+        /* Our timestamp runs with our clock from the last one we took (10 us units). */
+        uint64_t t = s->sync_ts + (uint64_t)(uint32_t)(now_ms - s->sync_ms) * 100u;
+        if (t > s->mav.timestamp) {
+            s->mav.timestamp = t;
+        }
+    }
     if (s->w_state == 1) {
         s->flags |= SUR_SIGNING_FLAGS_WRITING;
         write_key(s);

@@ -15,6 +15,13 @@
  * with the current key; an all-zero key removes the key. The key is used once it is
  * programmed (the EEPROM queue has drained), so a signed answer proves it is stored.
  *
+ * Our timestamp runs with our clock (100 units a millisecond) from the last one we took, and
+ * jumps to any newer one verified; so a ground station that starts from its wall clock meets
+ * a robot that has been powered since its last session within the spec's one minute (a new
+ * stream that far behind is refused by pymavlink and MAVProxy). After a power-off it starts
+ * from the stored lease, behind the wall clock: the first signed frame of the ground station
+ * then moves it up (sur sends a signed PARAM_REQUEST_READ for that while it waits).
+ *
  * Persistence (EEPROM, two regions, see app.h and docs/firmware.md): the 32-byte key, and a
  * 16-byte record with its magic, its check and two lease records. A lease L promises that no
  * timestamp at or above L << 16 has been accepted or sent; a verified timestamp or our own
@@ -76,6 +83,9 @@ typedef struct {
     uint32_t accepted;
     uint16_t n_unsigned, n_bad, n_replay, n_other;
     uint32_t status_ms;
+    uint32_t now_ms;         /* hal_millis at the last sign_poll */
+    uint64_t sync_ts;        /* our timestamp runs on from here ... */
+    uint32_t sync_ms;        /* ... since this time: 100 units a millisecond */
 } sign_t;
 
 /* Loads the key records at ee_meta (SIGN_META_BYTES) and ee_key (SIGN_KEY_BYTES); with
@@ -92,9 +102,9 @@ bool sign_writes(uint32_t msgid);
 uint8_t sign_verify(sign_t *s, const mavlink_message_t *msg);
 
 /* The gate in front of the host dispatcher: true when msg may be handled. Refused messages
- * (false) are counted; SETUP_SIGNING is consumed here (false). A signed HEARTBEAT is
+ * (false) are counted; SETUP_SIGNING is consumed here (false). A signed read-only message is
  * verified too (it brings the ground station's timestamp, and renews the lease after a long
- * power-off), and passes either way, as do the other read-only messages, unverified. */
+ * power-off), and passes either way, as do unsigned read-only messages. */
 bool sign_check(sign_t *s, const mavlink_message_t *msg);
 
 /* Lands installs, removals and lease renewals; sends SUR_SIGNING every SIGN_STATUS_MS. */
