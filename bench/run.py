@@ -9,7 +9,8 @@
   simulation speed, path, time and errors against the plan and the paper)
 - holding up (issue 10): bench.abuse (1 MiB random per UART), bench.link_faults (100 trials
   per fault setting), bench.power_loss (500 resets in uploads and in clears), bench.watchdog
-  (1500 random hang sites)
+  (1500 random hang sites), bench.signing (MAVLink 2 signing: flash, RAM, cycles per
+  verified packet and per signed frame on the AVR image)
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import abuse, camera, firmware, link_faults, power_loss, swim, watchdog
+from bench import abuse, camera, firmware, link_faults, power_loss, signing, swim, watchdog
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -39,7 +40,7 @@ def main(argv=None) -> int:
     print(camera.summary(camera.run(a.out / "camera", quick=a.quick)), flush=True)
     print(f"   (written to {a.out / 'camera'}: camera.json, camera_errors.png)\n", flush=True)
     for name, mod in (("abuse", abuse), ("link faults", link_faults), ("power loss", power_loss),
-                      ("watchdog", watchdog)):
+                      ("watchdog", watchdog), ("signing", signing)):
         print(f"== {name}", flush=True)
         res = mod.run(a.out)
         print(mod.summary(res), flush=True)
