@@ -80,3 +80,41 @@ def test_install_passphrase_key_then_only_signed_commands_are_obeyed(capsys, tmp
         assert code == 0 and "MAV_RESULT_ACCEPTED" in out, err
     finally:
         robot.stop()
+
+
+def _lease_record(value: int) -> bytes:
+    from pymavlink.mavutil import x25crc
+    b = value.to_bytes(4, "little")
+    return b + bytes([x25crc(b).crc & 0xFF])
+
+
+@pytest.mark.native
+def test_after_a_long_power_off_sur_brings_the_robot_its_timestamp(capsys, tmp_path, native_robot):
+    """Powered off a day: the robot's timestamp starts from its stored lease, a day behind
+    the wall clock, and pymavlink refuses a new stream a minute behind. `sur --key` then sends
+    a signed read-only request; the robot renews its lease (EEPROM) and follows, and the
+    signed command is accepted."""
+    from hil.simgcs import SimGcs, mavlink
+    robot = native_robot
+    kf = tmp_path / "robot.key"
+    key = bytes(range(1, 33))
+    keys.write_key_file(kf, key)
+    gcs = SimGcs(robot)
+    day_ago = keys.timestamp_now() - 86400 * 100_000
+    gcs.send_raw(mavlink.MAVLink_setup_signing_message(1, 1, key, day_ago).pack(
+        mavlink.MAVLink(None, srcSystem=255, srcComponent=190)))
+    gcs.run(1.0)
+    old_lease = (day_ago >> 16) + 512
+    assert robot.eeprom_read(448 + 3, 10) == _lease_record(old_lease) * 2  # as installed
+    robot.reset()  # as if it had been off since
+    port = robot.open_pty(0)
+    robot.start(pace=1.0)
+    try:
+        code, out, err = run(capsys, "arm", "--port", port, "--key", kf)
+        assert code == 0 and "MAV_RESULT_ACCEPTED" in out, err
+    finally:
+        robot.stop()
+    rec = robot.eeprom_read(448 + 3, 10)
+    leases = [int.from_bytes(rec[i:i + 4], "little") for i in (0, 5)]
+    # renewed twice: at boot (our timestamp starts at the lease) and for the host's timestamp
+    assert min(leases) == old_lease + 512 and max(leases) >= (keys.timestamp_now() >> 16) + 500

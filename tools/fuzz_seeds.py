@@ -5,7 +5,9 @@
 host:   what a SimGcs sends in an upload of 10 items, a download, a parameter session
         (PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_SET), arm/disarm/start/reboot
         COMMAND_LONGs, MISSION_SET_CURRENT and a clear, against the native build; each as a
-        RAW and a FRAMED input (hil.fuzz_replay).
+        RAW and a FRAMED input (hil.fuzz_replay); and a signing session (SETUP_SIGNING, signed
+        writes, a replay, unsigned and wrongly signed writes, the key's removal) as RAW only
+        (FRAMED frames carry no signature).
 camera: SUR_OBSTACLE frames as the OpenMV camera sends them.
 imu:    JY901 0x55 packets (acceleration, rates, angles) as the IMU streams them.
 """
@@ -50,6 +52,7 @@ def host_sessions() -> dict[str, list[tuple[float, bytes]]]:
         "params": _params,
         "commands": _commands,
         "clear_current": _clear_current,
+        "signing": _signing,
     }
     for name, fn in sessions.items():
         with NativeSim() as sim:
@@ -79,6 +82,29 @@ def _commands(g):
     for cmd, p1 in ((400, 1), (300, 0), (193, 0), (400, 0), (246, 1)):
         g.send(mavlink.MAVLink_command_long_message(1, 1, cmd, 0, p1, 0, 0, 0, 0, 0, 0))
         g.run(0.05)
+
+
+SEED_KEY = bytes(range(50, 82))
+SEED_TS = 10**12  # fixed, so the seed is the same on every run
+
+
+def _signing(g):
+    plain = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    g.send_raw(mavlink.MAVLink_setup_signing_message(1, 1, SEED_KEY, SEED_TS).pack(plain))
+    g.sign(SEED_KEY, timestamp=SEED_TS + 1)
+    g.run(0.3)
+    captured = mavlink.MAVLink_param_set_message(1, 1, b"CRUISE_SPD", 0.2, 9).pack(g.tx)
+    g.send_raw(captured)
+    g.run(0.05)
+    g.upload(pool_points(2, seed=4))
+    g.send_raw(captured)  # a replay
+    g.send_raw(mavlink.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(plain))
+    other = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    other.signing.secret_key, other.signing.sign_outgoing, other.signing.timestamp = bytes(32 * [9]), True, SEED_TS + 5
+    g.send_raw(mavlink.MAVLink_param_set_message(1, 1, b"CRUISE_SPD", 0.3, 9).pack(other))
+    g.run(0.05)
+    g.send(mavlink.MAVLink_setup_signing_message(1, 1, bytes(32), 0))
+    g.run(0.3)
 
 
 def _clear_current(g):
@@ -119,7 +145,8 @@ def corpora() -> dict[str, list[bytes]]:
     host = host_sessions()
     cam, imu = camera_frames(), jy901_packets()
     return {
-        "host": [enc(s) for s in host.values() for enc in (encode_raw, encode_framed)],
+        "host": [enc(s) for k, s in host.items() for enc in (encode_raw, encode_framed)
+                 if enc is encode_raw or k != "signing"],
         "camera": [encode_raw(cam), encode_framed(cam)],
         "imu": [encode_raw(imu)],
     }

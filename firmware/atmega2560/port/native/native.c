@@ -36,6 +36,7 @@ static uint8_t rxb0[128], txb0[256], rxb1[128], txb1[128], rxb2[64], txb2[16]; /
 static nuart_t uarts[HAL_UART_COUNT];
 
 static uint8_t eeprom[HAL_EEPROM_SIZE];
+static int key_jumper; /* harness: the key-clear jumper, read by the firmware at boot */
 static uint16_t eq_addr[EE_QLEN];
 static uint8_t eq_data[EE_QLEN];
 static uint32_t eq_head, eq_tail;
@@ -123,6 +124,7 @@ void native_power_on(int erase)
         memset(eeprom, 0xFF, sizeof eeprom);
     }
     ms5837_slave_init_datasheet(&baro);
+    key_jumper = 0; /* a new robot: no jumper */
     resets = 0;
     now_ns = 0;
     boot(1u, 1);
@@ -222,8 +224,6 @@ uint16_t hal_eeprom_pending(void)
 {
     return (uint16_t)((eq_head - eq_tail) + (ee_due_ns ? 1u : 0u));
 }
-
-static int key_jumper; /* harness: the key-clear jumper, read by the firmware at boot */
 
 bool hal_key_jumper(void)
 {

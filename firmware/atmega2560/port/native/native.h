@@ -80,7 +80,7 @@ enum { NATIVE_TEAR_NONE = 0, NATIVE_TEAR_ERASED = 1, NATIVE_TEAR_HALF = 2 };
 void native_eeprom_cut(int32_t after_bytes, int mode);
 
 /* Harness: the key-clear jumper (hal_key_jumper) fitted or not; the firmware reads it at its
- * next power on or reset. Kept across resets. */
+ * next reset. Kept across resets; native_power_on takes it off. */
 void native_key_jumper(int fitted);
 
 #endif /* SUR_NATIVE_H */
