@@ -118,3 +118,15 @@ def test_after_a_long_power_off_sur_brings_the_robot_its_timestamp(capsys, tmp_p
     leases = [int.from_bytes(rec[i:i + 4], "little") for i in (0, 5)]
     # renewed twice: at boot (our timestamp starts at the lease) and for the host's timestamp
     assert min(leases) == old_lease + 512 and max(leases) >= (keys.timestamp_now() >> 16) + 500
+
+
+def test_monitor_shows_the_signing_state_and_refusals():
+    from sur import dialect
+    from sur.monitor import MonitorState
+    mav = dialect.load()
+    st = MonitorState(mav)
+    tx = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    m = mav.MAVLink_sur_signing_message(123, 5, 3, 2, 1, 0, mav.SUR_SIGNING_STATE_ACTIVE, 0, 1)
+    st.feed(tx.decode(bytearray(m.pack(tx))), 1.0)
+    assert "signing    ACTIVE, accepted 5, refused unsigned 3 bad 2 replay 1 other 0" in st.render(1.5).splitlines()
+    assert "signing ACTIVE, accepted 5" in st.line(1.5)

@@ -116,6 +116,16 @@ class MonitorState:
         return (f"cpu {st.cpu_load / 10:.1f} %, stack free {st.stack_free} B, rx errors {st.rx_errors}, "
                 f"up {st.time_boot_ms / 1000:.0f} s" + _stale(age))
 
+    def signing(self, now: float) -> str | None:
+        """The robot's SUR_SIGNING (MAVLink 2 signing), or None when it sent none."""
+        sg, age = self._get("SUR_SIGNING", now)
+        if sg is None:
+            return None
+        state = _enum(self.mav, "SUR_SIGNING_STATE", sg.state).replace("SUR_SIGNING_STATE_", "")
+        flags = " (key removed by the jumper)" if sg.flags & 1 else ""
+        return (f"{state}{flags}, accepted {sg.accepted}, refused unsigned {sg.refused_unsigned} "
+                f"bad {sg.refused_bad} replay {sg.refused_replay} other {sg.refused_other}" + _stale(age))
+
     def avoidance(self, now: float) -> str:
         av, _ = self._get("SUR_AVOIDANCE", now)
         st, _ = self._get("SUR_STATUS", now)
@@ -149,8 +159,11 @@ class MonitorState:
                  f"attitude   {self.attitude(now)}",
                  f"depth      {self.depth(now)}",
                  f"waypoint   {self.waypoint(now)}",
-                 f"status     {self.status(now)}",
-                 f"avoidance  {self.avoidance(now)}",
+                 f"status     {self.status(now)}"]
+        sign = self.signing(now)
+        if sign is not None:
+            lines.append(f"signing    {sign}")
+        lines += [f"avoidance  {self.avoidance(now)}",
                  f"obstacles  {len(obstacles) if obstacles else 'none'}"]
         lines += [f"  {o}" for o in obstacles]
         lines.append("messages   " + ("" if self.texts else "none"))
@@ -164,6 +177,9 @@ class MonitorState:
                  f"depth {self.depth(now)}", f"wp {self.waypoint(now)}", self.status(now),
                  f"avoid {self.avoidance(now)}", f"obstacles {len(self.obstacle_lines(now))}",
                  f"packets {self.packets}"]
+        sign = self.signing(now)
+        if sign is not None:
+            parts.insert(-1, f"signing {sign}")
         if self.texts:
             parts.append(f"text {self.texts[-1][0]!r}")
         return " | ".join(parts)

@@ -12,6 +12,9 @@
 #define M_LEASE0 3u
 #define LEASE_REC 5u
 #define INSTALL_BYTES (1u + SIGN_KEY_BYTES + 2u * LEASE_REC + 2u + 1u)
+/* Timestamps at or above this leave no room for a lease (a 32-bit count of 2^16 units) above
+ * them: refused (a key holder could otherwise wrap the lease). */
+#define TS_LIMIT (((uint64_t)(0xFFFFFFFFUL - 4u * SIGN_LEASE_UNITS)) << 16)
 
 static void put32(uint8_t *p, uint32_t v)
 {
@@ -62,8 +65,7 @@ static void activate(sign_t *s, uint64_t ts, uint32_t lease)
     s->mav.link_id = 0;
     s->mav.timestamp = ts;
     s->floor = ts;
-    s->sync_ts = ts;
-    s->sync_ms = s->now_ms;
+    s->clock_ts = ts;
     s->lease = lease;
     s->nstreams = 0;
     m_mavlink_status[s->chan].signing = &s->mav;
@@ -158,6 +160,9 @@ uint8_t sign_verify(sign_t *s, const mavlink_message_t *msg)
         return SIGN_BAD;
     }
     uint64_t ts = ts_of(&sig[1]);
+    if (ts >= TS_LIMIT) {
+        return SIGN_OTHER;
+    }
     uint8_t i = 0;
     while (i < s->nstreams
            && !(s->st[i].sysid == msg->sysid && s->st[i].compid == msg->compid && s->st[i].link_id == sig[0])) {
@@ -188,8 +193,7 @@ uint8_t sign_verify(sign_t *s, const mavlink_message_t *msg)
     s->st[i].ts = ts;
     if (ts > s->mav.timestamp) {
         s->mav.timestamp = ts;
-        s->sync_ts = ts;
-        s->sync_ms = s->now_ms;
+        s->clock_ts = ts;
     }
     return SIGN_OK;
 }
@@ -228,8 +232,11 @@ static void on_setup(sign_t *s, const mavlink_message_t *msg)
     if (zero && s->state == SUR_SIGNING_STATE_NONE) {
         return; /* nothing to remove */
     }
+    if (u.initial_timestamp >= TS_LIMIT) {
+        return; /* no room for a lease above it in the 48-bit timestamp */
+    }
     memcpy(s->w_key, u.secret_key, SIGN_KEY_BYTES);
-    s->w_ts = u.initial_timestamp & 0xFFFFFFFFFFFFULL;
+    s->w_ts = u.initial_timestamp;
     s->w_state = 1;
 }
 
@@ -341,12 +348,14 @@ static void renew(sign_t *s, uint32_t now_ms)
 
 void sign_poll(sign_t *s, const link_t *host, uint32_t now_ms)
 {
+    uint32_t dt_ms = now_ms - s->now_ms;
     s->now_ms = now_ms;
     if (s->state == SUR_SIGNING_STATE_ACTIVE) {
-        /* Our timestamp runs with our clock from the last one we took (10 us units). */
-        uint64_t t = s->sync_ts + (uint64_t)(uint32_t)(now_ms - s->sync_ms) * 100u;
-        if (t > s->mav.timestamp) {
-            s->mav.timestamp = t;
+        /* Our timestamp runs with our clock from the last one we took (10 us units); the
+         * clock's part is added up per poll (no 64-bit multiply, no overflow). */
+        s->clock_ts += (uint64_t)(dt_ms < 40000000UL ? dt_ms * 100UL : 4000000000UL);
+        if (s->clock_ts > s->mav.timestamp && s->clock_ts < TS_LIMIT) {
+            s->mav.timestamp = s->clock_ts;
         }
     }
     if (s->w_state == 1) {

@@ -84,8 +84,7 @@ typedef struct {
     uint16_t n_unsigned, n_bad, n_replay, n_other;
     uint32_t status_ms;
     uint32_t now_ms;         /* hal_millis at the last sign_poll */
-    uint64_t sync_ts;        /* our timestamp runs on from here ... */
-    uint32_t sync_ms;        /* ... since this time: 100 units a millisecond */
+    uint64_t clock_ts;       /* the newest timestamp taken, run on by our clock (100 units a ms) */
 } sign_t;
 
 /* Loads the key records at ee_meta (SIGN_META_BYTES) and ee_key (SIGN_KEY_BYTES); with
