@@ -197,3 +197,23 @@ def test_torn_install_locks_until_the_jumper(native_robot):
     robot.reset()
     gcs.run(0.3)
     assert status(gcs).state == mavlink.SUR_SIGNING_STATE_NONE
+
+
+@pytest.mark.avr
+def test_signed_upload_and_download_of_40_items_on_the_avr_image(avr_robot):
+    """Every item verified and every request and item signed (two SHA-256 blocks each way):
+    the 40 items come back identical, no watchdog reset, the stack keeps its margin."""
+    from hil.simgcs import expect_items, pool_points
+    robot = avr_robot
+    gcs = SimGcs(robot)
+    install(gcs)
+    items = pool_points(40, seed=11)
+    t0 = robot.time_s
+    assert gcs.upload(items) == mavlink.MAV_MISSION_ACCEPTED
+    upload_s = robot.time_s - t0
+    assert gcs.download() == expect_items(items)
+    st = status(gcs)
+    assert (st.accepted, st.refused_unsigned, st.refused_bad, st.refused_replay) == (41 + 1, 0, 0, 0)  # + the ACK
+    sur_status = gcs.recv("SUR_STATUS", 1.5)
+    assert robot.resets == 0 and sur_status.stack_free > 3000
+    assert upload_s < 40 * 0.06  # EEPROM-bound (14 bytes x 3.4 ms = 48 ms an item), not CPU-bound
