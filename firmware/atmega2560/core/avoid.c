@@ -108,7 +108,6 @@ F_NOINLINE float avoid_turn_time(float dpsi, float w0, float w_max, float a_max)
 
 /* ------------------------------------------------------------------ the update */
 
-static F_NOINLINE float heading(float y, float x) { return f_atan2(y, x); }
 
 
 /* The conflict test of avoid_conflict on prepared geometry (no square root), and, when it
@@ -326,7 +325,7 @@ static void candidate(avoid_work_t *w, const avoid_cfg_t *c, uint8_t i, int8_t s
     if (!avoid_boundary_velocity(gi->px, gi->py, gi->r, gi->rv, gi->ox, gi->oy, c->speed_mps, sd, &vx, &vy)) {
         return;
     }
-    float yaw = heading(vy, vx);
+    float yaw = f_atan2(vy, vx);
     if (primary) {
         float tt = avoid_turn_time(pid_wrap_pi(yaw - w->r.yaw), w->r.yaw_rate, c->w_max, c->a_max);
         if (sd < 0) {
@@ -444,7 +443,7 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
         return;
     }
     if (best_side == 0) { /* no boundary reachable at this speed: away from the obstacle */
-        best_yaw = heading(-pg->py, -pg->px);
+        best_yaw = f_atan2(-pg->py, -pg->px);
         best_side = a->side != 0 ? a->side : 1;
     }
     a->active = true;

@@ -5,7 +5,7 @@
  *
  * Geometry, per obstacle (its position extrapolated to now with its velocity):
  *   p   = obstacle centre - robot centre (horizontal), P = |p|
- *   R_a = R_B + R_O + R_T + sigma_pos           (the expanded zone; R_T = AVOID_MARGIN)
+ *   R_a = R_B + R_O + R_T + sigma_pos           (the expanded zone; R_T = AVOID_MARGIN_M)
  *   V_R = V - V_O                                 (a robot velocity V against the obstacle's)
  *   conflict (the relative-velocity RAY enters the zone, eqs 1-3, no trigonometry):
  *       p.V_R > 0  and  (p.V_R)^2 > |V_R|^2 (P^2 - R_a^2)
@@ -34,7 +34,7 @@
  * the free one nearest the desired heading wins, or, when none is free, the one whose worst
  * time to a zone is the longest (the least bad).
  * End (eq 9): the desired velocity is out of every (inflated) cone, or the obstacle recedes,
- * for AVOID_HOLD seconds: the guidance's line of sight takes over again (the planned track
+ * for AVOID_HOLD_S seconds: the guidance's line of sight takes over again (the planned track
  * to the target). The inflated cone is used for the end too: ending on the nominal cone
  * would start the manoeuvre again at once.
  * Depth change (eqs 4-6), for a moving obstacle only (Fig. 9): over or under the obstacle with a vertical clearance of
@@ -56,6 +56,8 @@
 #include "obst.h"
 
 #define AVOID_R_B_M 0.27f        /* the robot's collision radius (DESIGN.md) */
+#define AVOID_MARGIN_M 0.10f     /* R_T, the zone's margin beyond both radii (the paper's R_T) */
+#define AVOID_HOLD_S 1.0f        /* the end condition holds this long before the track is rejoined */
 #define AVOID_HORIZON_S 20.0f    /* beyond this time to the zone an obstacle is safe */
 #define AVOID_V_DIVE 0.10f       /* m/s, the rate of a depth change */
 #define AVOID_STATIC_MPS 0.03f   /* slower than this an obstacle counts as static */
@@ -71,9 +73,9 @@ typedef struct {
     uint8_t mode;                /* AVOID_MODE_* */
     float k_timing;              /* AVOID_K (> 1) */
     float k_sigma;               /* AVOID_KSIG */
-    float margin_m;              /* R_T: AVOID_MARGIN */
+    float margin_m;              /* R_T: AVOID_MARGIN_M */
     float w_max, a_max;          /* AVOID_W_MAX rad/s, AVOID_A_MAX rad/s^2 */
-    float hold_s;                /* AVOID_HOLD */
+    float hold_s;                /* AVOID_HOLD_S */
     float speed_mps;             /* CRUISE_SPD */
     float x_min, x_max, y_min, y_max, z_min, z_max; /* the work volume (of the centre) */
 } avoid_cfg_t;

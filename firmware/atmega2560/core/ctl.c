@@ -36,9 +36,9 @@ void ctl_configure(ctl_t *c, const params_t *p)
     c->nav_cfg.lag_gain = c->nav_cfg.tau_thrust_s > 0.0f ? dt / (c->nav_cfg.tau_thrust_s + dt) : 1.0f;
     /* an escape must keep the centre in the work volume (the lab sets it inside the walls) */
     c->avoid_cfg = (avoid_cfg_t){.mode = (uint8_t)par(p, PARAM_AVOID_MODE), .k_timing = par(p, PARAM_AVOID_K),
-                                 .k_sigma = par(p, PARAM_AVOID_KSIG), .margin_m = par(p, PARAM_AVOID_MARGIN),
+                                 .k_sigma = par(p, PARAM_AVOID_KSIG), .margin_m = AVOID_MARGIN_M,
                                  .w_max = par(p, PARAM_AVOID_W_MAX), .a_max = par(p, PARAM_AVOID_A_MAX),
-                                 .hold_s = par(p, PARAM_AVOID_HOLD), .speed_mps = par(p, PARAM_CRUISE_SPD),
+                                 .hold_s = AVOID_HOLD_S, .speed_mps = par(p, PARAM_CRUISE_SPD),
                                  .x_min = par(p, PARAM_WV_X_MIN), .x_max = par(p, PARAM_WV_X_MAX),
                                  .y_min = par(p, PARAM_WV_Y_MIN), .y_max = par(p, PARAM_WV_Y_MAX),
                                  .z_min = par(p, PARAM_WV_Z_MIN), .z_max = par(p, PARAM_WV_Z_MAX)};

@@ -12,49 +12,11 @@
 
 /* atan2(y, x) to within 0.0038 rad (0.22 degrees; a servo's 1 us is 0.18 degrees), in about
  * a fifth of avr-libc's atan2f: atan(z) ~ z (pi/4 + 0.273 (1 - |z|)) on |z| <= 1, the rest by
- * symmetry. 0 for (0, 0). */
-static inline float f_atan2(float y, float x)
-{
-    const float pi_4 = 0.78539816f, pi_2 = 1.57079633f, pi = 3.14159265f;
-    float ax = f_abs(x), ay = f_abs(y);
-    if (ax == 0.0f && ay == 0.0f) {
-        return 0.0f;
-    }
-    float a;
-    if (ay <= ax) {
-        float z = ay / ax;
-        a = z * (pi_4 + 0.273f * (1.0f - z));
-    } else {
-        float z = ax / ay;
-        a = pi_2 - z * (pi_4 + 0.273f * (1.0f - z));
-    }
-    if (x < 0.0f) {
-        a = pi - a;
-    }
-    return y < 0.0f ? -a : a;
-}
+ * symmetry. 0 for (0, 0). (fmath.c: one copy in flash, not one per caller.) */
+float f_atan2(float y, float x);
 
 /* sin and cos of x (any finite angle) to within 2e-4, a fifth of libm's cost on the AVR:
  * reduced to [-pi, pi], then a 7th-order odd polynomial for sin on [-pi/2, pi/2]. */
-static inline float f_sin_small(float x) /* |x| <= pi/2 */
-{
-    float x2 = x * x;
-    return x * (1.0f - x2 * (0.16666567f - x2 * (0.0083313f - x2 * 0.00019541f)));
-}
-
-static inline void f_sincos(float x, float *s, float *c)
-{
-    const float pi = 3.14159265f, two_pi = 6.28318531f, pi_2 = 1.57079633f;
-    while (x > pi) {
-        x -= two_pi;
-    }
-    while (x < -pi) {
-        x += two_pi;
-    }
-    /* sin: fold into [-pi/2, pi/2]; cos(x) = sin(pi/2 - |x|) */
-    float xs = x > pi_2 ? pi - x : (x < -pi_2 ? -pi - x : x);
-    *s = f_sin_small(xs);
-    *c = f_sin_small(pi_2 - f_abs(x));
-}
+void f_sincos(float x, float *s, float *c);
 
 #endif

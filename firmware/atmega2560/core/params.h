@@ -59,15 +59,13 @@ typedef enum {
     PARAM_AVOID_MODE,   /* 0 none, 1 timing (the paper), 2 immediate */
     PARAM_AVOID_K,      /* timing: start when the time to the zone is AVOID_K * max(tL, tR) */
     PARAM_AVOID_KSIG,   /* the cone is inflated by AVOID_KSIG * the obstacle's velocity sigma */
-    PARAM_AVOID_MARGIN, /* R_T: the zone's margin beyond both radii, m */
     PARAM_AVOID_W_MAX,  /* the robot's turn rate limit, rad/s (measured on the model) */
     PARAM_AVOID_A_MAX,  /* its angular acceleration, rad/s^2 (measured on the model) */
-    PARAM_AVOID_HOLD,   /* the end condition holds this long before the track is rejoined, s */
     PARAM_COUNT
 } param_id_t;
 
 #define PARAM_NAME_LEN 16u
-#define PARAMS_SLOT_BYTES (8u + 4u * 56u) /* header + room for 56 values */
+#define PARAMS_SLOT_BYTES (8u + 4u * 54u) /* header + room for 54 values (the signing record follows) */
 
 typedef struct {
     float v[PARAM_COUNT];
