@@ -396,8 +396,10 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
         tmax = trr;
     }
     float prim_t = w->prim_t;
+    /* emergency: inside the zone, or no time left even for the side this update takes */
+    float t_side = best_side > 0 ? trr : (best_side < 0 ? tl : tmax);
     uint8_t zone;
-    if (pg->h2 <= 0.0f || prim_t <= tmax) {
+    if (pg->h2 <= 0.0f || prim_t <= t_side) {
         zone = SUR_AVOID_STATE_EMERGENCY;
     } else if (c->mode == AVOID_MODE_IMMEDIATE || prim_t <= c->k_timing * tmax) {
         zone = SUR_AVOID_STATE_AVOID;

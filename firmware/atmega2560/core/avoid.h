@@ -25,7 +25,8 @@
  *   watch       in conflict, time to the zone t_zone > AVOID_K * max(t_L, t_R): not yet;
  *   avoid       conventional zone, t_zone <= AVOID_K * max(t_L, t_R) (AVOID_MODE 1), or any
  *               conflict (AVOID_MODE 2, immediate): steer to the chosen boundary heading;
- *   emergency   t_zone <= max(t_L, t_R), or inside the zone and closing: the same, at once.
+ *   emergency   t_zone <= the turn time of the side taken, or inside the zone: the same, at
+ *               once, at half speed.
  * Side: the boundary nearer the desired heading, chosen when the manoeuvre starts and kept
  * (noise in the obstacle's velocity cannot flip it) until it ends, unless it is blocked
  * while the other is free for AVOID_FLIP_N updates in a row.

@@ -47,6 +47,10 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
         t->dropped++;
         return;
     }
+    if (f_abs(n->rate[2]) > OBST_TURN_MAX_RPS) {
+        t->turning++; /* the camera's view sweeps: its blobs smear and split, its tracks jump */
+        return;
+    }
     float dt = (float)age * 0.001f;
     float pw[3], vw[3];
     to_world(n, pb, pw);

@@ -9,6 +9,8 @@
  * came back) takes that entry over (OBST_ASSOC_M). Position and velocity over the water come
  * from an alpha-beta filter of the entry's W positions (OBST_ALPHA, OBST_BETA); a new track
  * starts from the camera's velocity when it is below OBST_V_MAX_MPS. DYNAMIC is set from it.
+ * Reports made while the robot turns faster than OBST_TURN_MAX_RPS are left out: the view
+ * sweeps, the blobs smear and split, the camera's tracks jump; the table keeps what it had.
  *
  * The pose at the frame's time: the present estimate moved back along the robot's velocity
  * by the report's age (at most OBST_MAX_AGE_MS: an older report is dropped); the attitude
@@ -34,7 +36,8 @@
 #define OBST_ASSOC_M 0.25f        /* a new track this near a quiet entry is the same obstacle */
 #define OBST_ASSOC_QUIET_MS 150u  /* ... an entry not reported for this long */
 #define OBST_ALPHA 0.3f           /* alpha-beta filter of the W positions, per report */
-#define OBST_BETA 0.03f
+#define OBST_BETA 0.01f
+#define OBST_TURN_MAX_RPS 0.35f  /* reports taken while the robot turns slower than this */
 #define OBST_GAP_S 0.5f           /* a longer gap restarts the position at the report */
 #define OBST_V_MAX_MPS 0.30f      /* a new track's camera velocity above this is not believed */
 #define OBST_DYNAMIC_MPS 0.04f    /* the table's DYNAMIC flag: the filtered speed above this */
@@ -53,6 +56,7 @@ typedef struct {
     uint32_t last_rx_ms;       /* anything from the camera */
     bool seen;                 /* the camera has talked since boot */
     uint16_t reports, dropped; /* reports taken, and dropped (too old, table full) */
+    uint16_t turning;          /* reports left out while the robot turned fast */
 } obst_table_t;
 
 void obst_init(obst_table_t *t);
