@@ -7,6 +7,8 @@
 - camera: bench.camera (issue 8: errors and detection vs range, per-frame cost, render speed)
 - swim: bench.swim (issue 7: the 12-target tour on both backends: step cycles, sizes, stack,
   simulation speed, path, time and errors against the plan and the paper)
+- sim speed: bench.sim_speed (`sur-sim run` on the native backend, real-time factor: the
+  12-target tour, and a short obstacle encounter with camera "model", with and without plots)
 - holding up (issue 10): bench.abuse (1 MiB random per UART), bench.link_faults (100 trials
   per fault setting), bench.power_loss (500 resets in uploads and in clears), bench.watchdog
   (1500 random hang sites)
@@ -19,7 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import abuse, camera, firmware, link_faults, power_loss, swim, watchdog
+from bench import abuse, camera, firmware, link_faults, power_loss, sim_speed, swim, watchdog
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -35,6 +37,9 @@ def main(argv=None) -> int:
     print("== swim", flush=True)
     print(swim.summary(swim.run(a.out / "swim")), flush=True)
     print(f"   (written to {a.out / 'swim' / 'swim.json'})\n", flush=True)
+    print("== sim speed", flush=True)
+    print(sim_speed.summary(sim_speed.run(a.out / "sim_speed", repeat=1 if a.quick else 3)), flush=True)
+    print(f"   (written to {a.out / 'sim_speed' / 'sim_speed.json'})\n", flush=True)
     print("== camera", flush=True)
     print(camera.summary(camera.run(a.out / "camera", quick=a.quick)), flush=True)
     print(f"   (written to {a.out / 'camera'}: camera.json, camera_errors.png)\n", flush=True)

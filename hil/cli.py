@@ -1,6 +1,6 @@
 """``sur-sim``: the simulator's command line (SCENARIO.md).
 
-    sur-sim run SCENARIO.toml [--backend native|avr] [--out DIR] [--seed N] [--set KEY=VALUE]...
+    sur-sim run SCENARIO.toml [--backend native|avr] [--out DIR] [--seed N] [--set KEY=VALUE]... [--no-plots]
     sur-sim openmv SCRIPT.py [--scenario S.toml] [--frames N] [--seed N]
 
 Commands are a table, name -> (argparse factory, handler, help); add a row to add one.
@@ -92,6 +92,8 @@ def _run_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, help="override sim.seed")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key by its dotted path; VALUE is TOML (repeatable)")
+    p.add_argument("--no-plots", action="store_true",
+                   help="campaign mode: skip track.png (the other files are written as usual)")
 
 
 def _run(args) -> int:
@@ -112,7 +114,7 @@ def _run(args) -> int:
             bar.n = min(round(t), bar.total)
             bar.refresh()
     try:
-        report = run_scenario(scn, args.out, progress=progress)
+        report = run_scenario(scn, args.out, progress=progress, plots=not args.no_plots)
     finally:
         if bar is not None:
             bar.close()

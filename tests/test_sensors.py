@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 from hil.parts import build as parts_build
 from hil.scenario import Imu
 from hil.sensors import jy901 as J
-from hil.sensors.ms5837 import C_DATASHEET, compensate, crc4, pressure_pa, prom_words, raw_for
+from hil.sensors.ms5837 import C_DATASHEET, _raw_for_bisect, compensate, crc4, pressure_pa, prom_words, raw_for
 
 QUIET = Imu(angle_sigma_deg=0.0, rate_sigma_dps=0.0, accel_sigma_mps2=0.0, yaw_drift_dps=0.0)
 
@@ -147,6 +147,14 @@ def test_forward_of_inverse_is_within_one_lsb(depth, temp):
     t_out, p_out = compensate(d1, d2)
     assert abs(t_out - round(temp * 100)) <= 1
     assert abs(p_out - round(p / 10)) <= 1
+
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(p=st.one_of(st.floats(90000.0, 115000.0), st.floats(-1e5, 4e6)), temp=st.floats(-45.0, 85.0))
+def test_closed_form_inverse_gives_the_bisections_numbers(p, temp):
+    # raw_for inverts the compensation in integers; the two bisections are the reference
+    assert raw_for(p, temp) == _raw_for_bisect(p, temp)
 
 
 # ---------------------------------------------------------------------- MS5837 C slave

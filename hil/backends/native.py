@@ -30,6 +30,7 @@ __all__ = ["NativeSim", "NativeError", "load_module"]
 
 EEPROM_SIZE = 4096
 UARTS = 3
+TAKE_BUF = 16384
 
 _modules: dict[str, object] = {}
 _owner: list["NativeSim"] = []
@@ -76,6 +77,8 @@ class NativeSim:
         self._pty_names: dict[int, str] = {}
         self._slave_fds: list[int] = []
         self._lines: dict[int, UartLine] = {}  # uart -> the wire from a sender at its own rate
+        self._take_buf = self._ffi.new("uint8_t[]", TAKE_BUF)
+        self._pwm_buf = self._ffi.new("uint16_t[8]")
         self._lib.native_power_on(1 if erase else 0)
         if eeprom is not None:
             self.eeprom_write(eeprom)
@@ -148,6 +151,16 @@ class NativeSim:
         step_us = max(1, round(step_s * 1e6))
         total_us = None if seconds is None else round(seconds * 1e6)
         done = 0
+        if total_us is not None and not pace and stop_event is None and not self._ptys:
+            # unpaced, nothing bridged: the same native_run_us calls without the per-call
+            # pty polling and clock reads (the lock-step simulator's path)
+            run_us = self._lib.native_run_us
+            with self._lock:
+                while done < total_us:
+                    n = min(step_us, total_us - done)
+                    run_us(n)
+                    done += n
+            return
         t0_wall, t0_sim = time.monotonic(), self.time_s
         while (total_us is None or done < total_us) and not (stop_event and stop_event.is_set()):
             n = step_us if total_us is None else min(step_us, total_us - done)
@@ -225,10 +238,10 @@ class NativeSim:
 
     def actuators(self) -> tuple[list[float], list[float]]:
         """The pulse widths the firmware drives now, us (servo 0..3, motor 0..3; 0.0: none)."""
-        buf = self._ffi.new("uint16_t[8]")
+        buf = self._pwm_buf
         with self._lock:
             self._lib.native_pwm(buf)
-        v = [float(x) for x in buf]
+            v = [float(x) for x in buf]
         return v[:4], v[4:]
 
     def ms5837(self, d1: int, d2: int, present: bool = True) -> None:
@@ -269,9 +282,9 @@ class NativeSim:
             raise NativeError(f"UART{i} wire full: took {n} of {len(data)} bytes")
 
     def _take(self, i: int) -> bytes:
-        buf = self._ffi.new("uint8_t[]", 16384)
-        n = self._lib.native_take(i, buf, len(buf))
-        return bytes(self._ffi.buffer(buf, n))
+        buf = self._take_buf                  # one buffer, reused (callers hold the lock)
+        n = self._lib.native_take(i, buf, TAKE_BUF)
+        return self._ffi.buffer(buf, n)[:] if n else b""
 
     def take(self, i: int) -> bytes:
         """Bytes USART i sent since the last take (empty for a pty-bridged UART)."""

@@ -183,11 +183,12 @@ class Jy901:
         if self.rsw & RSW_MAG:
             cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
             cy, sy = math.cos(yaw), math.sin(yaw)
-            R = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                          [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                          [-sp, cp * sr, cp * cr]])
-            m = R.T @ np.asarray(MAG_FIELD_W) * MAG_COUNTS_PER_GAUSS
-            out += packet(0x54, (m[0], -m[1], -m[2], temp))
+            # R^T field with R = Rz(yaw) Ry(pitch) Rx(roll) (B -> W), in counts
+            fx, fy, fz = MAG_FIELD_W
+            m0 = (cy * cp * fx + sy * cp * fy - sp * fz) * MAG_COUNTS_PER_GAUSS
+            m1 = ((cy * sp * sr - sy * cr) * fx + (sy * sp * sr + cy * cr) * fy + cp * sr * fz) * MAG_COUNTS_PER_GAUSS
+            m2 = ((cy * sp * cr + sy * sr) * fx + (sy * sp * cr - cy * sr) * fy + cp * cr * fz) * MAG_COUNTS_PER_GAUSS
+            out += packet(0x54, (m0, -m1, -m2, temp))
         return out
 
     def advance(self, t: float, truth) -> None:

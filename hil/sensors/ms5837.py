@@ -9,6 +9,8 @@ of water; TEMP in 0.01 degC).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 __all__ = ["C_DATASHEET", "VERSION_30BA26", "prom_words", "crc4", "compensate", "raw_for",
@@ -43,9 +45,8 @@ def prom_words(c=C_DATASHEET, version: int = VERSION_30BA26, factory: int = 0) -
     return w
 
 
-def compensate(d1: int, d2: int, c=C_DATASHEET, second_order: bool = True) -> tuple[int, int]:
-    """(TEMP in 0.01 degC, P in 0.1 mbar) from the raw values, datasheet formulas with floor
-    divisions (Python's // and >>; C's truncating / gives TEMP 1982 for the example)."""
+def _temp_off_sens(d2: int, c, second_order: bool = True) -> tuple[int, int, int]:
+    """TEMP, OFF and SENS of the datasheet's compensation: they depend on D2 only."""
     c1, c2, c3, c4, c5, c6 = (int(v) for v in c)
     dt = d2 - c5 * 2 ** 8
     temp = 2000 + (dt * c6) // 2 ** 23
@@ -66,6 +67,13 @@ def compensate(d1: int, d2: int, c=C_DATASHEET, second_order: bool = True) -> tu
         off -= offi
         sens -= sensi
         temp -= ti
+    return temp, off, sens
+
+
+def compensate(d1: int, d2: int, c=C_DATASHEET, second_order: bool = True) -> tuple[int, int]:
+    """(TEMP in 0.01 degC, P in 0.1 mbar) from the raw values, datasheet formulas with floor
+    divisions (Python's // and >>; C's truncating / gives TEMP 1982 for the example)."""
+    temp, off, sens = _temp_off_sens(d2, c, second_order)
     p = ((d1 * sens) // 2 ** 21 - off) // 2 ** 13
     return temp, p
 
@@ -83,7 +91,33 @@ def _lowest(f, target, lo=0, hi=(1 << 24) - 1) -> int:
 
 def raw_for(pressure_pa: float, temp_c: float, c=C_DATASHEET) -> tuple[int, int]:
     """Integer (D1, D2) that compensate() turns into round(P / 10 Pa) and round(T * 100)
-    (within one LSB where the 24-bit ADC cannot hit the value exactly)."""
+    (within one LSB where the 24-bit ADC cannot hit the value exactly).
+
+    The same numbers as :func:`_raw_for_bisect` (two bisections over compensate()), found
+    faster: D2 depends on the temperature only (kept per temperature), and with D2 fixed
+    P = ((D1 SENS) // 2^21 - OFF) // 2^13 is inverted exactly in integers:
+    P >= target  <=>  D1 SENS >= (target 2^13 + OFF) 2^21."""
+    t_target = int(round(temp_c * 100))
+    p_target = int(round(pressure_pa / 10.0))
+    c = tuple(int(v) for v in c)
+    d2, off, sens = _d2_for(t_target, c)
+    hi = (1 << 24) - 1
+    if sens <= 0:                       # not a real part's calibration: the general search
+        return _lowest(lambda d: compensate(d, d2, c)[1], p_target), d2
+    need = (p_target * 2 ** 13 + off) * 2 ** 21
+    d1 = max(-((-need) // sens), 0)     # ceil(need / sens)
+    return min(d1, hi), d2
+
+
+@functools.lru_cache(maxsize=64)
+def _d2_for(t_target: int, c: tuple) -> tuple[int, int, int]:
+    d2 = _lowest(lambda d: compensate(0, d, c)[0], t_target)
+    _, off, sens = _temp_off_sens(d2, c)
+    return d2, off, sens
+
+
+def _raw_for_bisect(pressure_pa: float, temp_c: float, c=C_DATASHEET) -> tuple[int, int]:
+    """raw_for by two bisections over compensate() (the reference the tests hold it to)."""
     t_target = int(round(temp_c * 100))
     p_target = int(round(pressure_pa / 10.0))
     d2 = _lowest(lambda d: compensate(0, d, c)[0], t_target)

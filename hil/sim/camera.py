@@ -63,6 +63,16 @@ class _OpenMvCamera:
         if data:
             self.runner.from_autopilot(data)
 
+    def wants_advance(self, t_s: float, dt: float) -> bool:
+        """False when advance(t_s) can be skipped without changing anything: the statistical
+        model only works at its frames, and a frame at tf is drawn from the poses of the two
+        advance() calls around it, so the call at the slice before a frame and the one at or
+        after it are made (the render path runs the script every slice: always True)."""
+        model = self.runner.model
+        if model is None or self.runner._cur is None:
+            return True
+        return (model.k + 1) * model.period <= t_s + dt + 1e-9
+
     def advance(self, t_s: float, pose: dict, obstacles: list) -> None:
         m = self._math
         (x, y, z), (qw, qx, qy, qz) = pose["p"], pose["q"]

@@ -9,7 +9,8 @@ and the host side is the `sur` package itself over a serial-like object bridged 
 ``sur plan`` makes of ``targets_m``), arms and starts it with COMMAND_LONG. Then the run goes
 on to its end (SCENARIO.md): 10 s after the mission completed, 60 s after a failsafe stopped
 it, or at ``duration_s``. It writes report.json, truth.csv, obstacles.csv, host.tlog,
-camera.tlog and track.png into the output folder (created if missing; files replaced).
+camera.tlog and track.png into the output folder (created if missing; files replaced);
+``plots=False`` (campaign mode, ``sur-sim run --no-plots``) leaves out track.png.
 
 Library code: nothing is printed; progress goes to ``progress(t_s, duration_s)``.
 """
@@ -153,23 +154,26 @@ class _Recorder:
                            *s.thrust_n.tolist(), *s.nozzle_rad.tolist(), *w.servo_us, *w.motor_us))
 
     def __call__(self, w: World) -> None:
-        p = w.state.p
-        if w.k % self.truth_every == 0:
+        k = w.k
+        if k % self.truth_every == 0:
             self._sample(w)
-        if w.k % self.obst_every == 0:
+        if k % self.obst_every == 0:
             self._sample_obstacles(w)
         if w.env.obstacles:
+            p = w.state.p.tolist()
             for i, c in enumerate(w.env.clearances(p, w.t)):
-                self.min_clearance = min(self.min_clearance, c)
+                if c < self.min_clearance:
+                    self.min_clearance = c
                 if c < 0.0 and not self._in_contact[i]:
                     self._in_contact[i] = True
                     self.collisions += 1
                 elif c > RELEASE_M:
                     self._in_contact[i] = False
         if self.window_open:
+            p = w.state.p.tolist()
             if self._last_p is not None:
-                self.path_length += float(np.linalg.norm(p - self._last_p))
-            self._last_p = p.copy()
+                self.path_length += math.dist(p, self._last_p)
+            self._last_p = p
 
 
 def score_targets(targets: list[dict], truth, t0: float, t1: float) -> None:
@@ -238,8 +242,9 @@ def _result_name(mav, enum: str, value) -> str | None:
     return e.name if e is not None else str(value)
 
 
-def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=None) -> dict:
-    """Runs a scenario on an opened backend into out_dir; returns the report (also written)."""
+def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=None, plots: bool = True) -> dict:
+    """Runs a scenario on an opened backend into out_dir; returns the report (also written).
+    plots=False (campaign mode) skips track.png (a stale one in out_dir is removed)."""
     wall0 = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -303,7 +308,7 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         rec.set_targets(items, host["wp_radius_m"] or DEFAULT_WP_RADIUS_M)
         targets_set = True
         if start_t is not None:
-            rec._last_p = world.state.p.copy()
+            rec._last_p = world.state.p.tolist()
         # ---- the run proper
         while True:
             end = duration
@@ -373,8 +378,11 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
     }
     _write_csv(out / "truth.csv", TRUTH_COLUMNS, rec.truth)
     _write_csv(out / "obstacles.csv", OBSTACLE_COLUMNS, rec.obstacles)
-    from .plots import track_png
-    (out / "track.png").write_bytes(track_png(scn, rec, world))
+    if plots:
+        from .plots import track_png
+        (out / "track.png").write_bytes(track_png(scn, rec, world))
+    else:
+        (out / "track.png").unlink(missing_ok=True)
     (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     return report
 
@@ -393,9 +401,11 @@ def _write_csv(path: Path, header, rows) -> None:
             w.writerow([f"{v:.6f}" if isinstance(v, float) else v for v in r])
 
 
-def run_scenario(scn: Scenario, out_dir, backend: str | None = None, camera_factory=None, progress=None) -> dict:
+def run_scenario(scn: Scenario, out_dir, backend: str | None = None, camera_factory=None, progress=None,
+                 plots: bool = True) -> dict:
     """Power on the scenario's backend (or ``backend``), run, close. Raises SimError.
-    camera_factory(scn) -> runner (hil.sim.camera); default: the one registered for sim.camera."""
+    camera_factory(scn) -> runner (hil.sim.camera); default: the one registered for sim.camera.
+    plots=False (campaign mode): no track.png, every other file as usual."""
     if camera_factory is None:
         from .camera import factory_for
         camera_factory = factory_for(scn.sim.camera)
@@ -410,7 +420,7 @@ def run_scenario(scn: Scenario, out_dir, backend: str | None = None, camera_fact
     camera = None
     try:
         camera = camera_factory(scn) if camera_factory is not None else None
-        return run_world(scn, fw, out_dir, camera=camera, progress=progress)
+        return run_world(scn, fw, out_dir, camera=camera, progress=progress, plots=plots)
     finally:
         if camera is not None and callable(getattr(camera, "close", None)):
             camera.close()

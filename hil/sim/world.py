@@ -44,13 +44,23 @@ def line_carry(data: bytes, tx_baud: float | None, rx_baud: float | None, rng) -
 
 
 class Truth:
-    """What the sensors see of the plant at one instant (the JY901 model's ``truth``)."""
+    """What the sensors see of the plant at one instant (the JY901 model's ``truth``); each
+    figure is worked out when first read (most slices no IMU cycle is due and none is)."""
 
     def __init__(self, state: RobotState, model: RobotModel, t: float):
-        self.euler_rad = state.euler()
-        self.rate_b = tuple(state.w.tolist())
         self._model, self._state, self._t = model, state, t
+        self._euler = None
         self._sf = None
+
+    @property
+    def euler_rad(self):
+        if self._euler is None:
+            self._euler = self._state.euler()
+        return self._euler
+
+    @property
+    def rate_b(self):
+        return tuple(self._state.w.tolist())
 
     @property
     def specific_force_b(self):
@@ -137,44 +147,52 @@ class World:
 
     def step(self) -> None:
         dt = self.dt
-        self._fire_faults()
-        self.fw.run_seconds(dt)
-        self.servo_us, self.motor_us = self.fw.actuators()
+        fw = self.fw
+        if self._fault_times:
+            self._fire_faults()
+        fw.run_seconds(dt)
+        self.servo_us, self.motor_us = fw.actuators()
         self.model.set_pulses(self.servo_us, self.motor_us)
         self.model.step(self.state, self.t, dt)
         self.k += 1
-        self.t = self.k * dt
-        self.env.advance(self.t, self.state.p)
+        t = self.t = self.k * dt
+        self.env.advance(t, self.state.p)
         # the IMU: what it sent by now, garbled when the AVR listens at another rate
-        imu_baud = float(self.jy.baud)
-        fw_baud = self.fw.uart_baud(UART_IMU)
-        self.jy.advance(self.t, Truth(self.state, self.model, self.t))
-        self.fw.feed(UART_IMU, line_carry(self.jy.take(self.t), imu_baud, fw_baud, self.line_rng))
-        to_imu = self.fw.take(UART_IMU)
+        jy = self.jy
+        imu_baud = float(jy.baud)
+        fw_baud = fw.uart_baud(UART_IMU)
+        jy.advance(t, Truth(self.state, self.model, t))
+        fw.feed(UART_IMU, line_carry(jy.take(t), imu_baud, fw_baud, self.line_rng))
+        to_imu = fw.take(UART_IMU)
         if to_imu:
-            self.jy.receive(line_carry(to_imu, fw_baud, imu_baud, self.line_rng), self.t)
-        if self.t + 1e-12 >= self._next_depth:
+            jy.receive(line_carry(to_imu, fw_baud, imu_baud, self.line_rng), t)
+        if t + 1e-12 >= self._next_depth:
             self._next_depth += 1.0 / DEPTH_HZ
             self._push_depth()
         # the host link
-        down = self.fw.take(UART_HOST)
+        down = fw.take(UART_HOST)
         if down and self.host_link_up:
             if self.tap_down is not None:
-                self.tap_down.feed(self.t, down)
+                self.tap_down.feed(t, down)
             if self.host_rx is not None:
                 self.host_rx += down
-        # the camera link (hook: advance(t, pose, obstacles), to_autopilot(), from_autopilot(bytes))
-        up_cam = self.fw.take(UART_CAMERA)
-        if self.camera is not None:
+        # the camera link (hook: advance(t, pose, obstacles), to_autopilot(), from_autopilot(bytes);
+        # optional: wants_advance(t, dt) -> False when advance(t, ...) would do nothing, so the
+        # world may skip it and the pose and obstacle positions it would pass)
+        up_cam = fw.take(UART_CAMERA)
+        cam = self.camera
+        if cam is not None:
             if up_cam and self.camera_up and self.camera_tap_down is not None:
-                self.camera_tap_down.feed(self.t, up_cam)
-            self.camera.from_autopilot(up_cam if self.camera_up else b"")
-            self.camera.advance(self.t, self.pose(), [(o, o.position(self.t)) for o in self.env.obstacles])
-            data = self.camera.to_autopilot()
+                self.camera_tap_down.feed(t, up_cam)
+            cam.from_autopilot(up_cam if self.camera_up else b"")
+            wants = getattr(cam, "wants_advance", None)
+            if wants is None or wants(t, dt):
+                cam.advance(t, self.pose(), [(o, o.position(t)) for o in self.env.obstacles])
+            data = cam.to_autopilot()
             if data and self.camera_up:
                 if self.camera_tap is not None:
-                    self.camera_tap.feed(self.t, data)
-                self.fw.feed(UART_CAMERA, data)
+                    self.camera_tap.feed(t, data)
+                fw.feed(UART_CAMERA, data)
         for f in self.observers:
             f(self)
 

@@ -36,6 +36,7 @@ class ObstacleTrack:
         self.path = None if ob.path is None else np.asarray(ob.path, dtype=float)
         self.full_depth = ob.shape == "cylinder" and ob.height_m is None
         self.pool_depth_m = pool_depth_m
+        self._last_t, self._last_p = None, None
         if ob.shape == "sphere":
             self.height_m = 2 * self.radius_m
         elif ob.shape == "hemisphere":
@@ -44,6 +45,18 @@ class ObstacleTrack:
             self.height_m = pool_depth_m if ob.height_m is None else float(ob.height_m)
 
     def position(self, t: float) -> np.ndarray:
+        return np.array(self.position_xyz(t))
+
+    def position_xyz(self, t: float) -> tuple[float, float, float]:
+        """position(t) as a float tuple, kept for the last t asked (the world asks a few
+        times per slice: clearance, camera)."""
+        if t == self._last_t:
+            return self._last_p
+        p = tuple(self._position(t).tolist())
+        self._last_t, self._last_p = t, p
+        return p
+
+    def _position(self, t: float) -> np.ndarray:
         if self.path is None:
             p = self.p0 + self.v * t
         else:
@@ -65,7 +78,7 @@ class ObstacleTrack:
 
     def distance(self, point, t: float) -> float:
         """Distance from a point to the obstacle's solid (0 inside)."""
-        return clearance_to_solid(self.shape, self.position(t), self.radius_m, self.height_m, point)
+        return _clearance_xyz(self.shape, self.position_xyz(t), self.radius_m, self.height_m, point)
 
 
 def clearance_to_solid(shape: str, c, r: float, height_m: float, point) -> float:
@@ -84,6 +97,20 @@ def clearance_to_solid(shape: str, c, r: float, height_m: float, point) -> float
     return math.hypot(max(radial - r, 0.0), dz)
 
 
+def _clearance_xyz(shape: str, c, r: float, height_m: float, point) -> float:
+    """clearance_to_solid on plain floats (c and point: 3 floats each)."""
+    dx, dy, dz = float(point[0]) - c[0], float(point[1]) - c[1], float(point[2]) - c[2]
+    if shape == "sphere":
+        return max(math.sqrt(dx * dx + dy * dy + dz * dz) - r, 0.0)
+    radial = math.hypot(dx, dy)
+    if shape == "hemisphere":
+        if dz >= 0.0:                           # below the flat face: the dome
+            return max(math.sqrt(dx * dx + dy * dy + dz * dz) - r, 0.0)
+        return math.hypot(max(radial - r, 0.0), dz)
+    half = height_m / 2
+    return math.hypot(max(radial - r, 0.0), max(abs(dz) - half, 0.0))
+
+
 class PoolEnv:
     """The water and the walls. bounds: ((x0, x1), (y0, y1), (0, depth)) in W."""
 
@@ -100,17 +127,25 @@ class PoolEnv:
         self.a = math.exp(-dt / self.tau)
         self.rf = self.sf * self.rng.standard_normal(3)
         self.rt = self.st * self.rng.standard_normal(3)
+        self._cur_t = tuple(float(c) for c in self.cur)
+        self._dist()
+        (x0, x1), (y0, y1), (_, zf) = self.bounds
+        self._walls = (x0 + self.r, x1 - self.r, y0 + self.r, y1 - self.r, zf - self.r)
         self.obstacles = [ObstacleTrack(o, self.bounds[2][1]) for o in obstacles]
         self.contacts = 0
         self.contacts_by_surface = {"x_min": 0, "x_max": 0, "y_min": 0, "y_max": 0, "floor": 0}
         self._touching = {k: False for k in self.contacts_by_surface}
 
     # ---- used inside the robot's derivative
-    def current(self, t: float) -> np.ndarray:
-        return self.cur
+    def current(self, t: float) -> tuple[float, float, float]:
+        return self._cur_t
 
-    def disturbance(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        return self.force_w + self.rf, self.torque_b + self.rt
+    def disturbance(self, t: float) -> tuple[tuple, tuple]:
+        """(force W, torque B) now, as float tuples (they change in :meth:`advance` only)."""
+        return self._dist_t
+
+    def _dist(self) -> None:
+        self._dist_t = (tuple((self.force_w + self.rf).tolist()), tuple((self.torque_b + self.rt).tolist()))
 
     def _gaps(self, p):
         (x0, x1), (y0, y1), (_, zf) = self.bounds
@@ -121,6 +156,10 @@ class PoolEnv:
 
     def contact_force(self, p, v) -> tuple[float, float, float]:
         """Force in W of the walls and the floor on the robot at p moving at v."""
+        px, py, pz = p[0], p[1], p[2]
+        ax0, ax1, ay0, ay1, azf = self._walls
+        if ax0 < px < ax1 and ay0 < py < ay1 and pz < azf:
+            return 0.0, 0.0, 0.0               # clear of every wall (the common case)
         (x0, x1), (y0, y1), (_, zf) = self.bounds
         r, k, c = self.r, self.k, self.c
         out = [0.0, 0.0, 0.0]
@@ -139,6 +178,13 @@ class PoolEnv:
             self.rf = self.a * self.rf + self.sf * math.sqrt(1 - self.a ** 2) * self.rng.standard_normal(3)
         if self.st > 0.0:
             self.rt = self.a * self.rt + self.st * math.sqrt(1 - self.a ** 2) * self.rng.standard_normal(3)
+        if self.sf > 0.0 or self.st > 0.0:
+            self._dist()
+        ax0, ax1, ay0, ay1, azf = self._walls
+        px, py, pz = float(p[0]), float(p[1]), float(p[2])
+        if (ax0 + _RELEASE_M < px < ax1 - _RELEASE_M and ay0 + _RELEASE_M < py < ay1 - _RELEASE_M
+                and pz < azf - _RELEASE_M and not any(self._touching.values())):
+            return                              # clear of every wall by more than the release gap
         for name, (gap, _, _) in self._gaps(p).items():
             if gap < 0.0 and not self._touching[name]:
                 self._touching[name] = True

@@ -201,7 +201,12 @@ class RobotState:
 class RobotModel:
     """The robot's equations of motion. ``env`` supplies the pool: ``contact_force(p, v) ->
     force W`` (walls, floor), ``current(t) -> W`` and ``disturbance(t) -> (force W, torque B)``;
-    without one the water is still and unbounded."""
+    without one the water is still and unbounded.
+
+    The inner loop is plain Python floats (the math module, tuples): for a 13-state rigid body
+    that is several times faster than numpy calls on 3- and 4-vectors. The state the caller
+    sees (:class:`RobotState`) stays numpy arrays; the arithmetic is the same, term by term,
+    as the vectorised form (results agree to the last bits of floating point)."""
 
     def __init__(self, params: RobotParams = RobotParams(), env=None):
         self.p = params
@@ -216,42 +221,81 @@ class RobotModel:
         self.b_full = params.weight_n + params.net_buoyancy_n
         self.d_off = params.waterline_offset_m()
         self.k_quad = params.drag_quad_n_per_mps2
-        self.servo_cmd = np.full(4, math.pi / 2)
-        self.thrust_cmd = np.zeros(4)
+        self.servo_cmd = [math.pi / 2] * 4
+        self.thrust_cmd = [0.0] * 4
+        self._last_pulses = (None, None)
+        # the same numbers as Python floats for the scalar inner loop
+        self._t_xy = tuple((float(t[0]), float(t[1])) for t in self.t_i)
+        self._rxt_f = tuple(tuple(float(c) for c in row) for row in self._rxt)
+        self._rxz_f = tuple(tuple(float(c) for c in row) for row in self._rxz)
+        r = params.hull_radius_m
+        self._cap = (r, 2 * r, 3 * r, 4 * r ** 3)
+        self._consts = (params.drag_linear_n_per_mps, self.k_quad, params.weight_n, self.b_full, self.d_off,
+                        params.hull_radius_m, params.surface_heave_damping_n_per_mps,
+                        params.cg_below_cb_m * params.weight_n, params.rot_damping_lin_nm_per_rps,
+                        params.rot_damping_quad_nm_per_rps2) + self.inertia_t + (self.m_eff,)
 
     # ---- actuators
     def set_pulses(self, servo_us, motor_us) -> None:
         """Latch the latest pulse widths (0.0: no pulse) as the actuators' commands."""
+        key = (list(servo_us), list(motor_us))
+        if key == self._last_pulses:
+            return                              # the same pulses: the same commands
+        self._last_pulses = key
         p = self.p
-        span = p.pulse_max_us - p.pulse_min_us
+        lo, hi = p.pulse_min_us, p.pulse_max_us
+        span = hi - lo
+        tmax = p.thrust_max_n
+        sc, tc = self.servo_cmd, self.thrust_cmd
         for i in range(4):
             s = float(servo_us[i])
             if s > 0.0:
-                s = min(max(s, p.pulse_min_us), p.pulse_max_us)
-                self.servo_cmd[i] = (s - p.pulse_min_us) / span * math.pi
+                s = min(max(s, lo), hi)
+                sc[i] = (s - lo) / span * math.pi
             m = float(motor_us[i])
-            u = 0.0 if m < p.pulse_min_us else min((m - p.pulse_min_us) / span, 1.0)
-            self.thrust_cmd[i] = p.thrust_max_n * u
+            u = 0.0 if m < lo else min((m - lo) / span, 1.0)
+            tc[i] = tmax * u
 
     def _advance_actuators(self, s: RobotState, dt: float) -> None:
         p = self.p
-        rate = np.clip((self.servo_cmd - s.nozzle_rad) / p.servo_tau_s, -p.servo_rate_max_rps, p.servo_rate_max_rps)
-        step = rate * dt
-        # never overshoot the command within one step
-        s.nozzle_rad = np.where(np.abs(step) >= np.abs(self.servo_cmd - s.nozzle_rad), self.servo_cmd,
-                                s.nozzle_rad + step)
+        tau, rmax = p.servo_tau_s, p.servo_rate_max_rps
+        noz = []
+        for cmd, a in zip(self.servo_cmd, s.nozzle_rad.tolist()):
+            err = cmd - a
+            rate = err / tau                    # clipped to the rate limit
+            if rate > rmax:
+                rate = rmax
+            elif rate < -rmax:
+                rate = -rmax
+            step = rate * dt
+            # never overshoot the command within one step
+            noz.append(cmd if abs(step) >= abs(err) else a + step)
         a = math.exp(-dt / p.motor_tau_s)
-        s.thrust_n = self.thrust_cmd + (s.thrust_n - self.thrust_cmd) * a
+        thr = [c + (th - c) * a for c, th in zip(self.thrust_cmd, s.thrust_n.tolist())]
+        s.nozzle_rad, s.thrust_n = np.array(noz), np.array(thr)
+
+    def _wrench(self, nozzle_rad, thrust_n) -> tuple[float, float, float, float, float, float]:
+        """thrust_wrench as six floats (force B, torque B) from sequences of four floats."""
+        fx = fy = fz = mx = my = mz = 0.0
+        cos, sin = math.cos, math.sin
+        for a, th, (tx, ty), (ax, ay, az), (bx, by, bz) in zip(nozzle_rad, thrust_n, self._t_xy,
+                                                                self._rxt_f, self._rxz_f):
+            ft, fv = th * cos(a), th * sin(a)
+            fx += ft * tx
+            fy += ft * ty
+            fz += fv
+            mx += ft * ax + fv * bx
+            my += ft * ay + fv * by
+            mz += ft * az + fv * bz
+        k = self.p.jet_reaction_torque_nm_per_n
+        if k:                                   # about each jet's axis (zero by default)
+            mx, my, mz = mx + k * fx, my + k * fy, mz + k * fz
+        return fx, fy, fz, mx, my, mz
 
     def thrust_wrench(self, nozzle_rad, thrust_n) -> tuple[np.ndarray, np.ndarray]:
         """(force B, torque B about the centre) of the four units."""
-        ft, fz = thrust_n * np.cos(nozzle_rad), thrust_n * np.sin(nozzle_rad)
-        f = ft[:, None] * self.t_i
-        f[:, 2] += fz
-        m = ft @ self._rxt + fz @ self._rxz
-        if self.p.jet_reaction_torque_nm_per_n:      # about each jet's axis (zero by default)
-            m = m + self.p.jet_reaction_torque_nm_per_n * f.sum(axis=0)
-        return f.sum(axis=0), m
+        w = self._wrench([float(a) for a in nozzle_rad], [float(t) for t in thrust_n])
+        return np.array(w[:3]), np.array(w[3:])
 
     def buoyancy_n(self, depth_m: float) -> float:
         return self.b_full * cap_fraction(depth_m + self.d_off, self.p.hull_radius_m)
@@ -259,7 +303,8 @@ class RobotModel:
     # ---- dynamics (scalar arithmetic: for 3-vectors it is several times faster than numpy
     #      calls; the state is one 13-vector x = p, v, q, w for the RK4 stages)
     def _deriv(self, t, x, f_thr_b, m_thr_b):
-        prm = self.p
+        (k_lin, k_quad, weight, b_full, d_off, r_hull, heave_c, gz, cl, cq,
+         ix, iy, iz, me) = self._consts
         px, py, pz, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz = x
         # rotation B -> W
         r00 = 1 - 2 * (qy * qy + qz * qz); r01 = 2 * (qx * qy - qw * qz); r02 = 2 * (qx * qz + qw * qy)
@@ -271,20 +316,21 @@ class RobotModel:
         else:
             cx = cy = cz = 0.0
         ux, uy, uz = vx - cx, vy - cy, vz - cz
-        k = prm.drag_linear_n_per_mps + self.k_quad * math.sqrt(ux * ux + uy * uy + uz * uz)
+        k = k_lin + k_quad * math.sqrt(ux * ux + uy * uy + uz * uz)
         fbx, fby, fbz = f_thr_b
+        # buoyancy: cap_fraction inlined (the same expression)
+        r, r2, r3, r43 = self._cap
+        hs = min(max(pz + d_off + r, 0.0), r2)
         fx = -k * ux + r00 * fbx + r01 * fby + r02 * fbz
         fy = -k * uy + r10 * fbx + r11 * fby + r12 * fbz
-        fz = -k * uz + r20 * fbx + r21 * fby + r22 * fbz + prm.weight_n - self.buoyancy_n(pz)
-        e = (pz + self.d_off) / prm.hull_radius_m          # waterline across the equivalent sphere
+        fz = -k * uz + r20 * fbx + r21 * fby + r22 * fbz + weight - b_full * (hs * hs * (r3 - hs) / r43)
+        e = (pz + d_off) / r_hull          # waterline across the equivalent sphere
         if -1.0 < e < 1.0:
-            fz -= prm.surface_heave_damping_n_per_mps * (1.0 - e * e) * vz
+            fz -= heave_c * (1.0 - e * e) * vz
         mx, my, mz = m_thr_b
         # gravity at the CG (0, 0, zg) in B: zg e_z x (R^T W e_z) = zg W (-R[2,1], R[2,0], 0)
-        gz = prm.cg_below_cb_m * prm.weight_n
         mx -= gz * r21
         my += gz * r20
-        cl, cq = prm.rot_damping_lin_nm_per_rps, prm.rot_damping_quad_nm_per_rps2
         mx -= (cl + cq * abs(wx)) * wx
         my -= (cl + cq * abs(wy)) * wy
         mz -= (cl + cq * abs(wz)) * wz
@@ -293,37 +339,39 @@ class RobotModel:
             fc = env.contact_force((px, py, pz), (vx, vy, vz))
             fx += fd[0] + fc[0]; fy += fd[1] + fc[1]; fz += fd[2] + fc[2]
             mx += md[0]; my += md[1]; mz += md[2]
-        ix, iy, iz = self.inertia_t
-        me = self.m_eff
-        return np.array((vx, vy, vz, fx / me, fy / me, fz / me,
-                         0.5 * (-qx * wx - qy * wy - qz * wz), 0.5 * (qw * wx + qy * wz - qz * wy),
-                         0.5 * (qw * wy - qx * wz + qz * wx), 0.5 * (qw * wz + qx * wy - qy * wx),
-                         (mx - (wy * iz * wz - wz * iy * wy)) / ix,
-                         (my - (wz * ix * wx - wx * iz * wz)) / iy,
-                         (mz - (wx * iy * wy - wy * ix * wx)) / iz))
+        return (vx, vy, vz, fx / me, fy / me, fz / me,
+                0.5 * (-qx * wx - qy * wy - qz * wz), 0.5 * (qw * wx + qy * wz - qz * wy),
+                0.5 * (qw * wy - qx * wz + qz * wx), 0.5 * (qw * wz + qx * wy - qy * wx),
+                (mx - (wy * iz * wz - wz * iy * wy)) / ix,
+                (my - (wz * ix * wx - wx * iz * wz)) / iy,
+                (mz - (wx * iy * wy - wy * ix * wx)) / iz)
 
     def step(self, s: RobotState, t: float, dt: float) -> RobotState:
         """Advance the state by dt from time t (in place; returned for convenience)."""
-        f_b, m_b = self.thrust_wrench(s.nozzle_rad, s.thrust_n)
-        f_b, m_b = tuple(f_b.tolist()), tuple(m_b.tolist())
-        x0 = np.concatenate((s.p, s.v, s.q, s.w))
+        w6 = self._wrench(s.nozzle_rad.tolist(), s.thrust_n.tolist())
+        f_b, m_b = w6[:3], w6[3:]
+        x0 = s.p.tolist() + s.v.tolist() + s.q.tolist() + s.w.tolist()
         h = dt / 2
-        k1 = self._deriv(t, x0.tolist(), f_b, m_b)
-        k2 = self._deriv(t + h, (x0 + h * k1).tolist(), f_b, m_b)
-        k3 = self._deriv(t + h, (x0 + h * k2).tolist(), f_b, m_b)
-        k4 = self._deriv(t + dt, (x0 + dt * k3).tolist(), f_b, m_b)
-        x = x0 + (dt / 6) * (k1 + 2 * (k2 + k3) + k4)
-        s.p, s.v, s.w = x[0:3], x[3:6], x[10:13]
-        q = x[6:10]
-        s.q = q / math.sqrt(q @ q)
+        d = self._deriv
+        k1 = d(t, x0, f_b, m_b)
+        k2 = d(t + h, [a + h * b for a, b in zip(x0, k1)], f_b, m_b)
+        k3 = d(t + h, [a + h * b for a, b in zip(x0, k2)], f_b, m_b)
+        k4 = d(t + dt, [a + dt * b for a, b in zip(x0, k3)], f_b, m_b)
+        c = dt / 6
+        x = [a + c * (b1 + 2 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x0, k1, k2, k3, k4)]
+        qw, qx, qy, qz = x[6:10]
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        s.p, s.v, s.w = np.array(x[0:3]), np.array(x[3:6]), np.array(x[10:13])
+        s.q = np.array((qw / n, qx / n, qy / n, qz / n))
         self._advance_actuators(s, dt)
         return s
 
     def specific_force_b(self, s: RobotState, t: float) -> np.ndarray:
         """What an accelerometer at the centre reads in B: (a - g) rotated into B, m/s^2."""
-        f_b, m_b = self.thrust_wrench(s.nozzle_rad, s.thrust_n)
-        dx = self._deriv(t, np.concatenate((s.p, s.v, s.q, s.w)).tolist(), tuple(f_b.tolist()),
-                         tuple(m_b.tolist()))
-        dv = dx[3:6]
-        R = quat_to_matrix(s.q)
-        return R.T @ (dv - np.array([0.0, 0.0, G]))
+        w6 = self._wrench(s.nozzle_rad.tolist(), s.thrust_n.tolist())
+        dx = self._deriv(t, s.p.tolist() + s.v.tolist() + s.q.tolist() + s.w.tolist(), w6[:3], w6[3:])
+        ax, ay, az = dx[3], dx[4], dx[5] - G
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_to_matrix(s.q.tolist()).tolist()
+        # R^T (dv - g)
+        return np.array((r00 * ax + r10 * ay + r20 * az, r01 * ax + r11 * ay + r21 * az,
+                         r02 * ax + r12 * ay + r22 * az))
