@@ -54,10 +54,14 @@ def _i16(v: float) -> int:
     return max(-32768, min(32767, int(round(v))))
 
 
+_BODY = struct.Struct("<BB4h")
+
+
 def packet(kind: int, words) -> bytes:
     """One 11-byte packet: 0x55, kind, four int16 little-endian, checksum."""
-    body = bytes([0x55, kind]) + struct.pack("<4h", *(_i16(w) for w in words))
-    return body + bytes([sum(body) & 0xFF])
+    w0, w1, w2, w3 = words
+    body = _BODY.pack(0x55, kind, _i16(w0), _i16(w1), _i16(w2), _i16(w3))
+    return body + bytes((sum(body) & 0xFF,))
 
 
 def parse_packets(data: bytes) -> list[tuple[int, tuple[int, int, int, int]]]:
@@ -163,24 +167,31 @@ class Jy901:
         ax, ay, az = truth.specific_force_b
         out = b""
         temp = self.temp_c * 100
-        if self.rsw & RSW_ACC:
-            n = rng.standard_normal(3) * cfg.accel_sigma_mps2
+        # the noise of the cycle in one draw: the same numbers, in the same order, as one
+        # standard_normal(3) per packet
+        rsw = self.rsw
+        blocks = [(RSW_ACC, cfg.accel_sigma_mps2), (RSW_GYRO, cfg.rate_sigma_dps), (RSW_ANGLE, cfg.angle_sigma_deg)]
+        blocks = [sigma for bit, sigma in blocks if rsw & bit]
+        draws = rng.standard_normal(3 * len(blocks)).tolist() if blocks else []
+        noise = [[v * sigma for v in draws[3 * i:3 * i + 3]] for i, sigma in enumerate(blocks)]
+        if rsw & RSW_ACC:
+            n = noise.pop(0)
             s = 32768 / (16 * G)
             out += packet(0x51, ((ax + n[0]) * s, (-ay + n[1]) * s, (-az + n[2]) * s, temp))
-        if self.rsw & RSW_GYRO:
-            n = rng.standard_normal(3) * cfg.rate_sigma_dps
+        if rsw & RSW_GYRO:
+            n = noise.pop(0)
             s = 32768 / 2000
             out += packet(0x52, ((math.degrees(p) + n[0]) * s, (-math.degrees(q) + n[1]) * s,
                                  (-math.degrees(r) + n[2]) * s, temp))
-        if self.rsw & RSW_ANGLE:
-            n = rng.standard_normal(3) * cfg.angle_sigma_deg
+        if rsw & RSW_ANGLE:
+            n = noise.pop(0)
             drift = cfg.yaw_drift_dps * (t - self.t_on)
             yb = -math.degrees(yaw - self.yaw0) + drift + n[2]
             yb = (yb + 180.0) % 360.0 - 180.0
             s = 32768 / 180
             out += packet(0x53, ((math.degrees(roll) + n[0]) * s, (-math.degrees(pitch) + n[1]) * s,
                                  yb * s, VERSION_WORD))
-        if self.rsw & RSW_MAG:
+        if rsw & RSW_MAG:
             cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
             cy, sy = math.cos(yaw), math.sin(yaw)
             # R^T field with R = Rz(yaw) Ry(pitch) Rx(roll) (B -> W), in counts

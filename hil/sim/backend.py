@@ -31,6 +31,7 @@ class Backend:
         self.name = name
         self.missing = sorted(m for m in NEW_METHODS if not callable(getattr(fw, m, None)))
         self.dropped = [0] * 4      # bytes a full receive queue refused (lost on the line)
+        self._no_actuators = "actuators" in self.missing
 
     def run_seconds(self, s: float) -> None:
         self.fw.run_seconds(s)
@@ -55,7 +56,7 @@ class Backend:
         return self.fw.take(uart)
 
     def actuators(self) -> tuple[list[float], list[float]]:
-        if "actuators" in self.missing:
+        if self._no_actuators:
             return [0.0] * 4, [0.0] * 4
         servo, motor = self.fw.actuators()
         return [float(v) for v in servo], [float(v) for v in motor]

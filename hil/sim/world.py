@@ -158,14 +158,20 @@ class World:
         t = self.t = self.k * dt
         self.env.advance(t, self.state.p)
         # the IMU: what it sent by now, garbled when the AVR listens at another rate
+        # (the rates are read only when there are bytes to carry: line_carry ignores them else)
         jy = self.jy
-        imu_baud = float(jy.baud)
-        fw_baud = fw.uart_baud(UART_IMU)
-        jy.advance(t, Truth(self.state, self.model, t))
-        fw.feed(UART_IMU, line_carry(jy.take(t), imu_baud, fw_baud, self.line_rng))
+        if not jy.silent and jy.next_cycle <= t + 1e-12:
+            jy.advance(t, Truth(self.state, self.model, t))
+        from_imu = jy.take(t)
+        fw_baud = None
+        if from_imu:
+            fw_baud = fw.uart_baud(UART_IMU)
+            fw.feed(UART_IMU, line_carry(from_imu, float(jy.baud), fw_baud, self.line_rng))
         to_imu = fw.take(UART_IMU)
         if to_imu:
-            jy.receive(line_carry(to_imu, fw_baud, imu_baud, self.line_rng), t)
+            if fw_baud is None:
+                fw_baud = fw.uart_baud(UART_IMU)
+            jy.receive(line_carry(to_imu, fw_baud, float(jy.baud), self.line_rng), t)
         if t + 1e-12 >= self._next_depth:
             self._next_depth += 1.0 / DEPTH_HZ
             self._push_depth()

@@ -37,6 +37,7 @@ class ObstacleTrack:
         self.full_depth = ob.shape == "cylinder" and ob.height_m is None
         self.pool_depth_m = pool_depth_m
         self._last_t, self._last_p = None, None
+        self._p0_t, self._v_t = tuple(self.p0.tolist()), tuple(self.v.tolist())
         if ob.shape == "sphere":
             self.height_m = 2 * self.radius_m
         elif ob.shape == "hemisphere":
@@ -52,7 +53,11 @@ class ObstacleTrack:
         times per slice: clearance, camera)."""
         if t == self._last_t:
             return self._last_p
-        p = tuple(self._position(t).tolist())
+        if self.path is None and not self.full_depth:     # p0 + v t, as _position, on floats
+            (x0, y0, z0), (vx, vy, vz) = self._p0_t, self._v_t
+            p = (x0 + vx * t, y0 + vy * t, z0 + vz * t)
+        else:
+            p = tuple(self._position(t).tolist())
         self._last_t, self._last_p = t, p
         return p
 

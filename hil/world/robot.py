@@ -351,14 +351,22 @@ class RobotModel:
         w6 = self._wrench(s.nozzle_rad.tolist(), s.thrust_n.tolist())
         f_b, m_b = w6[:3], w6[3:]
         x0 = s.p.tolist() + s.v.tolist() + s.q.tolist() + s.w.tolist()
+        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12 = x0
         h = dt / 2
         d = self._deriv
-        k1 = d(t, x0, f_b, m_b)
-        k2 = d(t + h, [a + h * b for a, b in zip(x0, k1)], f_b, m_b)
-        k3 = d(t + h, [a + h * b for a, b in zip(x0, k2)], f_b, m_b)
-        k4 = d(t + dt, [a + dt * b for a, b in zip(x0, k3)], f_b, m_b)
+        # classical RK4, the stage states written out (x0 + h k per component)
+        k1 = b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12 = d(t, x0, f_b, m_b)
+        k2 = b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12 = d(t + h, (
+            a0 + h * b0, a1 + h * b1, a2 + h * b2, a3 + h * b3, a4 + h * b4, a5 + h * b5, a6 + h * b6,
+            a7 + h * b7, a8 + h * b8, a9 + h * b9, a10 + h * b10, a11 + h * b11, a12 + h * b12), f_b, m_b)
+        k3 = b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12 = d(t + h, (
+            a0 + h * b0, a1 + h * b1, a2 + h * b2, a3 + h * b3, a4 + h * b4, a5 + h * b5, a6 + h * b6,
+            a7 + h * b7, a8 + h * b8, a9 + h * b9, a10 + h * b10, a11 + h * b11, a12 + h * b12), f_b, m_b)
+        k4 = d(t + dt, (
+            a0 + dt * b0, a1 + dt * b1, a2 + dt * b2, a3 + dt * b3, a4 + dt * b4, a5 + dt * b5, a6 + dt * b6,
+            a7 + dt * b7, a8 + dt * b8, a9 + dt * b9, a10 + dt * b10, a11 + dt * b11, a12 + dt * b12), f_b, m_b)
         c = dt / 6
-        x = [a + c * (b1 + 2 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(x0, k1, k2, k3, k4)]
+        x = [a + c * (e1 + 2 * (e2 + e3) + e4) for a, e1, e2, e3, e4 in zip(x0, k1, k2, k3, k4)]
         qw, qx, qy, qz = x[6:10]
         n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         s.p, s.v, s.w = np.array(x[0:3]), np.array(x[3:6]), np.array(x[10:13])
