@@ -115,6 +115,36 @@ def test_native_run_is_deterministic_for_a_seed(tmp_path):
         assert a[k] == b[k]
     assert (tmp_path / "a" / "truth.csv").read_bytes() == (tmp_path / "b" / "truth.csv").read_bytes()
     assert (tmp_path / "a" / "host.tlog").read_bytes() == (tmp_path / "b" / "host.tlog").read_bytes()
+    # campaign mode (no plots) into the same folder: the same files, track.png gone
+    assert (tmp_path / "a" / "track.png").exists()
+    c = run_scenario(scn, tmp_path / "a", plots=False)
+    assert c["tlog_packets"] == a["tlog_packets"] and not (tmp_path / "a" / "track.png").exists()
+    assert (tmp_path / "a" / "truth.csv").read_bytes() == (tmp_path / "b" / "truth.csv").read_bytes()
+    assert (tmp_path / "a" / "host.tlog").read_bytes() == (tmp_path / "b" / "host.tlog").read_bytes()
+
+
+@pytest.mark.native
+def test_model_camera_advanced_only_around_its_frames_sends_the_same_bytes(tmp_path, monkeypatch):
+    # the world skips the model camera's advance() between frames (wants_advance); advanced
+    # every slice instead, it must send the same reports at the same times
+    from hil.sim import camera as sim_camera
+    from hil.sim.run import run_scenario
+    scn = loads("""
+[sim]
+duration_s = 8.0
+camera = "model"
+[mission]
+targets_m = [[2.0, 0.0, 0.2]]
+[[obstacle]]
+position_m = [1.0, 0.0, 0.2]
+velocity_mps = [0.0, 0.02, 0.0]
+""", tmp_path / "enc.toml")
+    skip = run_scenario(scn, tmp_path / "skip", plots=False)
+    monkeypatch.delattr(sim_camera._OpenMvCamera, "wants_advance")
+    every = run_scenario(scn, tmp_path / "every", plots=False)
+    assert skip["tlog_packets"]["camera"] == every["tlog_packets"]["camera"] > 0
+    for f in ("camera.tlog", "host.tlog", "truth.csv"):
+        assert (tmp_path / "skip" / f).read_bytes() == (tmp_path / "every" / f).read_bytes()
 
 
 @pytest.mark.avr

@@ -241,7 +241,7 @@ class NativeSim:
         buf = self._pwm_buf
         with self._lock:
             self._lib.native_pwm(buf)
-            v = [float(x) for x in buf]
+            v = [float(x) for x in self._ffi.unpack(buf, 8)]
         return v[:4], v[4:]
 
     def ms5837(self, d1: int, d2: int, present: bool = True) -> None:

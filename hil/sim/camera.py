@@ -15,6 +15,10 @@ The world calls, every slice of sim.step_s, in this order:
                                               height_m, velocity(t), and the scenario's colour
                                               in .colour_rgb)
     runner.to_autopilot() -> bytes            MAVLink 2 bytes to put on the AVR's USART1 RX
+Optional: ``runner.wants_advance(t_s, dt) -> bool``; when it returns False the world skips
+that slice's ``advance`` (and the pose and obstacle positions it would build). The model
+camera uses it to be advanced only around its frames (the same reports, a fraction of the
+calls); a runner without it is advanced every slice.
 The bytes of to_autopilot() are logged to camera.tlog. Fault camera_silent_at_s stops carrying
 them (the runner keeps running, as a camera whose cable came off).
 """

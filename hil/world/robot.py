@@ -224,6 +224,7 @@ class RobotModel:
         self.servo_cmd = [math.pi / 2] * 4
         self.thrust_cmd = [0.0] * 4
         self._last_pulses = (None, None)
+        self._lag_dt, self._lag_a = None, None     # exp(-dt / motor_tau) for the last dt
         # the same numbers as Python floats for the scalar inner loop
         self._t_xy = tuple((float(t[0]), float(t[1])) for t in self.t_i)
         self._rxt_f = tuple(tuple(float(c) for c in row) for row in self._rxt)
@@ -259,8 +260,9 @@ class RobotModel:
     def _advance_actuators(self, s: RobotState, dt: float) -> None:
         p = self.p
         tau, rmax = p.servo_tau_s, p.servo_rate_max_rps
-        noz = []
-        for cmd, a in zip(self.servo_cmd, s.nozzle_rad.tolist()):
+        noz = s.nozzle_rad.tolist()
+        for i, cmd in enumerate(self.servo_cmd):
+            a = noz[i]
             err = cmd - a
             rate = err / tau                    # clipped to the rate limit
             if rate > rmax:
@@ -269,10 +271,14 @@ class RobotModel:
                 rate = -rmax
             step = rate * dt
             # never overshoot the command within one step
-            noz.append(cmd if abs(step) >= abs(err) else a + step)
-        a = math.exp(-dt / p.motor_tau_s)
-        thr = [c + (th - c) * a for c, th in zip(self.thrust_cmd, s.thrust_n.tolist())]
-        s.nozzle_rad, s.thrust_n = np.array(noz), np.array(thr)
+            noz[i] = cmd if abs(step) >= abs(err) else a + step
+        if dt != self._lag_dt:
+            self._lag_dt, self._lag_a = dt, math.exp(-dt / p.motor_tau_s)
+        a = self._lag_a
+        c0, c1, c2, c3 = self.thrust_cmd
+        t0, t1, t2, t3 = s.thrust_n.tolist()
+        s.nozzle_rad = np.array(noz)
+        s.thrust_n = np.array((c0 + (t0 - c0) * a, c1 + (t1 - c1) * a, c2 + (t2 - c2) * a, c3 + (t3 - c3) * a))
 
     def _wrench(self, nozzle_rad, thrust_n) -> tuple[float, float, float, float, float, float]:
         """thrust_wrench as six floats (force B, torque B) from sequences of four floats."""
