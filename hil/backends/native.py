@@ -143,7 +143,7 @@ class NativeSim:
 
     def run_seconds(self, seconds: float, pace: float | None = None, step_s: float = 0.001) -> None:
         """Runs seconds of simulated time (pace as in AvrSim: None/0 unpaced, 1.0 real time)."""
-        if self.running:
+        if self._thread is not None and self._thread.is_alive():
             raise NativeError("run_seconds() during a background run; stop() first")
         self._run(seconds, pace, step_s, None)
 

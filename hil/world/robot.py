@@ -277,8 +277,9 @@ class RobotModel:
         a = self._lag_a
         c0, c1, c2, c3 = self.thrust_cmd
         t0, t1, t2, t3 = s.thrust_n.tolist()
-        s.nozzle_rad = np.array(noz)
-        s.thrust_n = np.array((c0 + (t0 - c0) * a, c1 + (t1 - c1) * a, c2 + (t2 - c2) * a, c3 + (t3 - c3) * a))
+        noz += (c0 + (t0 - c0) * a, c1 + (t1 - c1) * a, c2 + (t2 - c2) * a, c3 + (t3 - c3) * a)
+        arr = np.array(noz)
+        s.nozzle_rad, s.thrust_n = arr[0:4], arr[4:8]
 
     def _wrench(self, nozzle_rad, thrust_n) -> tuple[float, float, float, float, float, float]:
         """thrust_wrench as six floats (force B, torque B) from sequences of four floats."""
@@ -375,8 +376,10 @@ class RobotModel:
         x = [a + c * (e1 + 2 * (e2 + e3) + e4) for a, e1, e2, e3, e4 in zip(x0, k1, k2, k3, k4)]
         qw, qx, qy, qz = x[6:10]
         n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        s.p, s.v, s.w = np.array(x[0:3]), np.array(x[3:6]), np.array(x[10:13])
-        s.q = np.array((qw / n, qx / n, qy / n, qz / n))
+        # one array, the state's vectors views of it (as the vectorised form had them)
+        x[6:10] = qw / n, qx / n, qy / n, qz / n
+        arr = np.array(x)
+        s.p, s.v, s.q, s.w = arr[0:3], arr[3:6], arr[6:10], arr[10:13]
         self._advance_actuators(s, dt)
         return s
 
