@@ -24,6 +24,7 @@ Figures per case (medians; "x" = simulated seconds per second):
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import resource
 import statistics
@@ -63,9 +64,9 @@ def _one(scn_path: Path, out: Path, plots: bool) -> dict:
     from hil.sim.run import run_scenario
     scn = load(scn_path, ['sim.backend="native"'])
     t0, c0 = time.perf_counter(), time.process_time()
-    try:
+    if "plots" in inspect.signature(run_scenario).parameters:
         rep = run_scenario(scn, out, plots=plots)
-    except TypeError:           # a run_scenario from before plots=False (to measure the old code)
+    else:                       # a run_scenario from before plots=False (to measure the old code)
         rep = run_scenario(scn, out)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     return {"sim_s": rep["sim_time_s"], "report_wall_s": rep["wall_time_s"], "call_wall_s": wall,
