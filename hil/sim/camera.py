@@ -15,6 +15,10 @@ The world calls, every slice of sim.step_s, in this order:
                                               height_m, velocity(t), and the scenario's colour
                                               in .colour_rgb)
     runner.to_autopilot() -> bytes            MAVLink 2 bytes to put on the AVR's USART1 RX
+Optional: ``runner.wants_advance(t_s, dt) -> bool``; when it returns False the world skips
+that slice's ``advance`` (and the pose and obstacle positions it would build). The model
+camera uses it to be advanced only around its frames (the same reports, a fraction of the
+calls); a runner without it is advanced every slice.
 The bytes of to_autopilot() are logged to camera.tlog. Fault camera_silent_at_s stops carrying
 them (the runner keeps running, as a camera whose cable came off).
 """
@@ -62,6 +66,16 @@ class _OpenMvCamera:
     def from_autopilot(self, data: bytes) -> None:
         if data:
             self.runner.from_autopilot(data)
+
+    def wants_advance(self, t_s: float, dt: float) -> bool:
+        """False when advance(t_s) can be skipped without changing anything: the statistical
+        model only works at its frames, and a frame at tf is drawn from the poses of the two
+        advance() calls around it, so the call at the slice before a frame and the one at or
+        after it are made (the render path runs the script every slice: always True)."""
+        model = self.runner.model
+        if model is None or self.runner._cur is None:
+            return True
+        return (model.k + 1) * model.period <= t_s + dt + 1e-9
 
     def advance(self, t_s: float, pose: dict, obstacles: list) -> None:
         m = self._math
