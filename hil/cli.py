@@ -1,6 +1,7 @@
 """``sur-sim``: the simulator's command line (SCENARIO.md).
 
     sur-sim run SCENARIO.toml [--backend native|avr] [--out DIR] [--seed N] [--set KEY=VALUE]...
+    sur-sim campaign CAMPAIGN.toml --out DIR [--workers N | --scheduler tcp://HOST:PORT] [--keep-runs]
     sur-sim openmv SCRIPT.py [--scenario S.toml] [--frames N] [--seed N]
 
 Commands are a table, name -> (argparse factory, handler, help); add a row to add one.
@@ -121,11 +122,40 @@ def _run(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------- campaign
+def _campaign_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("campaign", metavar="CAMPAIGN.toml")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created; files replaced)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, metavar="N",
+                   help="a LocalCluster of N worker processes, one thread each (default: the number of cores)")
+    g.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on the dask cluster at this scheduler")
+    p.add_argument("--keep-runs", action="store_true", help="also write every run's files under DIR/runs/")
+
+
+def _campaign(args) -> int:
+    from hil.campaign.spec import load_campaign
+    if args.workers is not None and args.workers < 1:
+        raise CommandError(f"--workers must be >= 1, not {args.workers}")
+    camp = load_campaign(args.campaign)        # a bad file: exit 2 before anything is written
+    from hil.campaign.runner import run_campaign
+    try:
+        fig = run_campaign(camp, args.out, workers=args.workers, scheduler=args.scheduler, keep_runs=args.keep_runs)
+    except OSError as e:                       # e.g. no scheduler at --scheduler
+        raise SimError(f"campaign: {type(e).__name__}: {e}") from None
+    print(f"{fig['trials']} trials ({len(camp.cells)} cells x {camp.trials}) + {fig['baseline_runs']} baseline runs, "
+          f"{fig['errors']} errors, in {fig['wall_s']:.1f} s ({fig['tasks_per_s_per_worker']} runs/s per worker); "
+          f"files in {args.out}")
+    return 0
+
+
 # name -> (argparse factory, handler, help)
 COMMANDS = {
     "run": (_run_parser, _run, "simulate one pool run to its end: the firmware, the pool, the sensors and the "
                                "host tool in one simulated clock; report.json, truth.csv, obstacles.csv, "
                                "host.tlog, camera.tlog and track.png in DIR"),
+    "campaign": (_campaign_parser, _campaign, "run many trials of a base scenario on dask.distributed; "
+                                              "trials.csv, summary.csv, paired.csv and report.md in DIR"),
     "openmv": (_openmv_args, _cmd_openmv, "run a camera script under the OpenMV emulation on rendered frames"),
 }
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import time
 from pathlib import Path
 
@@ -238,16 +239,19 @@ def _result_name(mav, enum: str, value) -> str | None:
     return e.name if e is not None else str(value)
 
 
-def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=None) -> dict:
-    """Runs a scenario on an opened backend into out_dir; returns the report (also written)."""
+def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=None, write_files: bool = True) -> dict:
+    """Runs a scenario on an opened backend into out_dir; returns the report (also written).
+    ``write_files=False`` (campaigns): the same run, nothing written (out_dir may be None; the
+    tlogs go to os.devnull), only the report returned."""
     wall0 = time.perf_counter()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = Path(out_dir) if write_files else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
     mav = dialect.load()
     world = World(scn, backend, camera)
     duration = scn.sim.duration_s
-    host_tlog = TlogWriter(out / "host.tlog")
-    cam_tlog = TlogWriter(out / "camera.tlog")
+    host_tlog = TlogWriter(out / "host.tlog" if out is not None else os.devnull)
+    cam_tlog = TlogWriter(out / "camera.tlog" if out is not None else os.devnull)
     tele = _Telemetry(world)
     rec = _Recorder(world)
     world.tap_up = PacketTap(host_tlog)
@@ -371,6 +375,8 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         "tlog_packets": {"host": host_tlog.packets, "camera": cam_tlog.packets},
         "ended_by": "duration" if over or world.t >= duration - 1e-9 else ("complete" if complete else "fault"),
     }
+    if out is None:
+        return report
     _write_csv(out / "truth.csv", TRUTH_COLUMNS, rec.truth)
     _write_csv(out / "obstacles.csv", OBSTACLE_COLUMNS, rec.obstacles)
     from .plots import track_png
@@ -393,9 +399,11 @@ def _write_csv(path: Path, header, rows) -> None:
             w.writerow([f"{v:.6f}" if isinstance(v, float) else v for v in r])
 
 
-def run_scenario(scn: Scenario, out_dir, backend: str | None = None, camera_factory=None, progress=None) -> dict:
+def run_scenario(scn: Scenario, out_dir, backend: str | None = None, camera_factory=None, progress=None,
+                 write_files: bool = True) -> dict:
     """Power on the scenario's backend (or ``backend``), run, close. Raises SimError.
-    camera_factory(scn) -> runner (hil.sim.camera); default: the one registered for sim.camera."""
+    camera_factory(scn) -> runner (hil.sim.camera); default: the one registered for sim.camera.
+    ``write_files=False``: only the report is returned, no file is written (campaign trials)."""
     if camera_factory is None:
         from .camera import factory_for
         camera_factory = factory_for(scn.sim.camera)
@@ -410,7 +418,7 @@ def run_scenario(scn: Scenario, out_dir, backend: str | None = None, camera_fact
     camera = None
     try:
         camera = camera_factory(scn) if camera_factory is not None else None
-        return run_world(scn, fw, out_dir, camera=camera, progress=progress)
+        return run_world(scn, fw, out_dir, camera=camera, progress=progress, write_files=write_files)
     finally:
         if camera is not None and callable(getattr(camera, "close", None)):
             camera.close()

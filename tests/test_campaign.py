@@ -1,0 +1,257 @@
+"""`sur-sim campaign`: the campaign file, the statistics, a small campaign on a real dask cluster
+(`dask scheduler` and two `dask worker` processes) with one trial rerun alone with `sur-sim run`,
+error rows, and the encounter files."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hil import cli
+from hil.campaign import encounters
+from hil.campaign.runner import format_value
+from hil.campaign.spec import jitter_for, load_campaign, loads_campaign, trial_overrides
+from hil.campaign.stats import paired_test, percentiles, wilson
+from hil.scenario import ScenarioError
+
+REPO = Path(__file__).resolve().parents[1]
+CAMPAIGNS = REPO / "hil" / "scenarios" / "campaigns"
+BIN = Path(sys.executable).parent
+ROW_FIGURES = ("result", "min_clearance_m", "collisions", "path_length_m", "mission_time_s", "sim_time_s")
+
+
+def read_rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+# ---------------------------------------------------------------------- statistics
+def test_wilson_against_published_values():
+    # Newcombe (1998) / Brown, Cai, DasGupta (2001): 1/10 -> 0.0179 .. 0.4042, 5/100 -> 0.0215 .. 0.1118
+    lo, hi = wilson(1, 10)
+    assert (round(lo, 4), round(hi, 4)) == (0.0179, 0.4042)
+    lo, hi = wilson(5, 100)
+    assert (round(lo, 4), round(hi, 4)) == (0.0215, 0.1118)
+    # no event in 300 trials: the upper bound is z^2 / (n + z^2)
+    lo, hi = wilson(0, 300)
+    assert lo == 0.0 and hi == pytest.approx(1.959963984540054 ** 2 / (300 + 1.959963984540054 ** 2), rel=1e-12)
+    assert round(hi, 5) == 0.01264
+    assert wilson(10, 10)[1] == 1.0 and math.isnan(wilson(0, 0)[0])
+
+
+def test_percentiles_and_paired_test_numbers():
+    assert percentiles([0.0, 1.0, 2.0, 3.0, 4.0, None]) == [0.2, 2.0, 3.8]
+    # six pairs, every difference negative: Wilcoxon's exact two-sided p = 2 / 2^6
+    a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    b = [1.5, 3.0, 4.5, 6.0, 7.5, 9.0]
+    r = paired_test(a, b)
+    assert r["n"] == 6 and r["p"] == pytest.approx(0.03125)
+    assert r["rel_reduction"] == pytest.approx(1 - 3.5 / 5.25)
+    assert r["mean_diff"] == pytest.approx(-1.75)
+    z = paired_test([1.0, 2.0], [1.0, 2.0])
+    assert math.isnan(z["p"]) and z["note"] == "every difference is zero"
+    assert paired_test([1.0, None], [2.0, 3.0])["n"] == 1
+
+
+# ---------------------------------------------------------------------- the campaign file
+def _write(tmp_path, text, name="c.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+BASE = f'base = "{CAMPAIGNS / "head_on.toml"}"\n'
+
+
+def test_variants_are_an_axis_not_a_product(tmp_path):
+    camp = load_campaign(CAMPAIGNS / "cross90_left.campaign.toml")
+    # 3 sigmas x 5 methods x 3 speeds, not 3 x (3 x 3) x 3
+    assert len(camp.cells) == 45 and camp.trials == 300 and camp.method_axis == "variant"
+    names = sorted({c.coords["variant"] for c in camp.cells})
+    assert names == ["immediate", "none", "timing k=1.2", "timing k=1.5", "timing k=2.0"]
+    assert sorted({c.avoid for c in camp.cells}) == ["immediate", "none", "timing"]
+    c0 = camp.cells[0]
+    assert c0.coords == {"sensors.camera.velocity_sigma_mps": "0.0", "variant": "timing k=1.2", "speed": "0.05"}
+    # jitter: from the seed only, the same in every cell (common random numbers), within 5 cm
+    j7 = jitter_for(camp, camp.cells[0], 7)
+    assert j7 == jitter_for(camp, camp.cells[0], 7) != jitter_for(camp, camp.cells[0], 8)
+    other = next(c for c in camp.cells if c.coords["speed"] == "0.05" and c.coords["variant"] == "none")
+    assert jitter_for(camp, other, 7) == j7
+    path0 = dict(c0.overrides)["obstacle.0.path"]
+    (key, jp), = j7
+    assert key == "obstacle.0.path" and len(jp) == len(path0)
+    dx, dy = jp[0][1] - path0[0][1], jp[0][2] - path0[0][2]
+    assert 0 < abs(dx) <= 0.05 and 0 < abs(dy) <= 0.05
+    assert all(abs((q[1] - p[1]) - dx) < 1e-9 and q[0] == p[0] and q[3] == p[3] for p, q in zip(path0, jp))
+    ov = trial_overrides(camp, c0, 7)
+    assert [k for k, _ in ov] == ["sensors.camera.velocity_sigma_mps", "sim.avoid", "robot.params.AVOID_K",
+                                  "obstacle.0.path", "obstacle.0.path"]
+
+
+@pytest.mark.parametrize("text, key", [
+    (BASE + "trials = 3\nbogus = 1\n", "bogus"),
+    ("trials = 3\n", "base"),
+    (BASE + "trials = 0\n", "trials"),
+    (BASE + 'trials = 2\n[grid]\n"sim.avoid" = ["sideways"]\n', 'grid."sim.avoid"'),
+    (BASE + 'trials = 2\n[grid]\n"sim.avod" = ["none"]\n', 'grid."sim.avod"'),
+    (BASE + 'trials = 2\n[grid]\n"obstacle.0.radius_m" = []\n', 'grid."obstacle.0.radius_m"'),
+    (BASE + 'trials = 2\n[[variant]]\nname = "a"\n"robot.params.AVOID_K" = "big"\n',
+     "variant.0.robot.params.AVOID_K"),
+    (BASE + 'trials = 2\n[[variant]]\n"sim.avoid" = "none"\n', "variant.0.name"),
+    (BASE + 'trials = 2\n[[axis.speed]]\nname = "x"\n"obstacle.3.radius_m" = 0.1\n', "axis.speed.0.obstacle.3.radius_m"),
+    (BASE + 'trials = 2\n[jitter]\n"obstacle.0.path" = [0.0, 0.1]\n', 'jitter."obstacle.0.path"'),
+])
+def test_bad_campaign_file_names_key_and_file_exit_2(tmp_path, capsys, text, key):
+    p = _write(tmp_path, text)
+    with pytest.raises(ScenarioError) as e:
+        loads_campaign(text, p)
+    assert e.value.key == key and e.value.file == str(p)
+    out = tmp_path / "out"
+    assert cli.main(["campaign", str(p), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(p) in err and key in err
+    assert not out.exists()                     # nothing written
+
+
+def test_encounter_files_are_what_the_generator_writes():
+    leg = json.loads((CAMPAIGNS / "leg.json").read_text())
+    assert encounters.write_all(CAMPAIGNS, leg=leg, check=True) == []
+    assert len(encounters.GEOMETRIES) == 13
+    # a collision course: without avoidance the obstacle's centre is at the meeting point at t_meet
+    for s in encounters.SPEEDS:
+        path = encounters.straight_path(leg, [-s, 0.0, 0.0])
+        (t1, *p1), (t2, *p2) = path[1], path[2]
+        u = (leg["t_meet"] - t1) / (t2 - t1)
+        at = [a + u * (b - a) for a, b in zip(p1, p2)]
+        assert at == pytest.approx([encounters.MEET_X, leg["y"], leg["z"]], abs=2e-4)
+        tp = encounters.turning_path(leg, s)
+        assert tp[-1][2] == leg["y"] and [p[0] for p in tp] == sorted(p[0] for p in tp)
+
+
+# ---------------------------------------------------------------------- on a dask cluster
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory):
+    """`dask scheduler` and two `dask worker` processes (one thread each) on free ports."""
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    logs = tmp_path_factory.mktemp("dask")
+    env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON="False")
+    procs = []
+    try:
+        procs.append(subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                       "--no-dashboard"], stdout=open(logs / "s.log", "w"),
+                                      stderr=subprocess.STDOUT, env=env))
+        for i in range(2):
+            procs.append(subprocess.Popen([str(BIN / "dask"), "worker", addr, "--nthreads", "1", "--nworkers", "1",
+                                           "--no-dashboard", "--host", "127.0.0.1", "--name", f"w{i}",
+                                           "--death-timeout", "60"],
+                                          stdout=open(logs / f"w{i}.log", "w"), stderr=subprocess.STDOUT, env=env))
+        from distributed import Client
+        with Client(addr, timeout="30s") as c:
+            c.wait_for_workers(2, timeout=60)
+        yield addr
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=10)
+
+
+SMALL = """base = "{base}"
+trials = 2
+seed = 11
+[grid]
+"sensors.camera.velocity_sigma_mps" = [0.05]
+[jitter]
+"obstacle.0.path" = [0.0, 0.05, 0.05, 0.0]
+[[variant]]
+name = "timing k=2.0"
+"sim.avoid" = "timing"
+"robot.params.AVOID_K" = 2.0
+[[variant]]
+name = "immediate"
+"sim.avoid" = "immediate"
+"robot.params.AVOID_K" = 1.5
+"""
+
+
+@pytest.mark.native
+@pytest.mark.slow
+def test_campaign_on_a_scheduler_and_one_trial_rerun_alone(tmp_path, dask_cluster):
+    camp = _write(tmp_path, SMALL.format(base=CAMPAIGNS / "head_on.toml"))
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    assert cli.main(["campaign", str(camp), "--out", str(out), "--scheduler", dask_cluster]) == 0
+    assert time.monotonic() - t0 < 60
+    rows = read_rows(out / "trials.csv")
+    head = list(rows[0])
+    assert head[:3] == ["trial", "sensors.camera.velocity_sigma_mps", "variant"]
+    assert head[3:9] == ["seed", "result", "min_clearance_m", "collisions", "path_length_m", "mission_time_s"]
+    assert [(r["trial"], r["variant"], r["seed"]) for r in rows] == [
+        ("0", "timing k=2.0", "11"), ("1", "timing k=2.0", "12"), ("0", "immediate", "11"), ("1", "immediate", "12")]
+    assert all(r["result"] in ("complete", "collision", "timeout", "fault") and r["error"] == "" for r in rows)
+    base = read_rows(out / "baseline.csv")
+    assert [b["seed"] for b in base] == ["11", "12"] and all(b["result"] == "complete" for b in base)
+    for r in rows:     # extra path and time against the same seed's baseline, exactly
+        b = next(b for b in base if b["seed"] == r["seed"])
+        assert float(r["extra_path_m"]) == round(float(r["path_length_m"]) - float(b["path_length_m"]), 6)
+    assert not (out / "trials.partial.csv").exists()
+    summ = read_rows(out / "summary.csv")
+    assert [s["trials"] for s in summ] == ["2", "2"]
+    for s in summ:
+        n, k = int(s["n"]), int(s["collided"])
+        assert float(s["collision_rate"]) == k / n
+        assert (float(s["collision_ci_low"]), float(s["collision_ci_high"])) == pytest.approx(wilson(k, n))
+    paired = read_rows(out / "paired.csv")
+    assert {(p["timing"], p["immediate"], p["context"], p["metric"], p["n"]) for p in paired} >= {
+        ("timing k=2.0", "immediate", "all", "extra_path_m", "2"), ("timing k=2.0", "immediate", "all", "extra_time_s", "2")}
+    rep = (out / "report.md").read_text()
+    assert "collision_rate.png" in rep and (out / "collision_rate.png").stat().st_size > 1000
+    assert (out / "clearance.png").is_file() and (out / "timing_vs_immediate.png").is_file()
+
+    # one trial alone, in a fresh process, with `sur-sim run BASE --seed S --set K=V ...`
+    r = rows[3]
+    cmd = [str(BIN / "sur-sim"), "run", str(CAMPAIGNS / "head_on.toml"), "--seed", r["seed"], "--out",
+           str(tmp_path / "alone")]
+    for s in json.loads(r["overrides"]):
+        cmd += ["--set", s]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    alone = json.loads((tmp_path / "alone" / "report.json").read_text())
+    for k in ROW_FIGURES:
+        assert format_value(alone[k]) == r[k], k
+    assert format_value(sum(t["reached"] for t in alone["targets"])) == r["targets_reached"]
+
+
+@pytest.mark.native
+def test_failed_trials_are_rows_and_the_campaign_goes_on(tmp_path, dask_cluster):
+    """A trial over its timeout_s is an error row with its message; the campaign finishes."""
+    text = f'base = "{CAMPAIGNS / "static.toml"}"\ntrials = 2\nseed = 3\ntimeout_s = 0.001\nbaseline = false\n'
+    camp = _write(tmp_path, text)
+    out = tmp_path / "out"
+    assert cli.main(["campaign", str(camp), "--out", str(out), "--scheduler", dask_cluster]) == 0
+    rows = read_rows(out / "trials.csv")
+    assert [r["result"] for r in rows] == ["error", "error"]
+    assert all(r["error"].startswith("TrialTimeout: over 0.001 s of wall time") for r in rows)
+    s, = read_rows(out / "summary.csv")
+    assert (s["trials"], s["errors"], s["n"], s["n_error"]) == ("2", "2", "0", "2")
+    assert "errors: 2" in (out / "report.md").read_text()
