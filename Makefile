@@ -128,6 +128,13 @@ BACKEND  ?= native
 sim: setup firmware native avrsim planner
 	$(VENV)/bin/sur-sim run $(SCENARIO) --backend $(BACKEND) --out $(BUILD)/sim
 
+# a Monte-Carlo campaign: make campaign [CAMPAIGN=hil/scenarios/campaigns/head_on.campaign.toml] [WORKERS=2]
+CAMPAIGN ?= hil/scenarios/campaigns/head_on.campaign.toml
+WORKERS  ?= 2
+.PHONY: campaign
+campaign: setup native planner
+	$(VENV)/bin/sur-sim campaign $(CAMPAIGN) --out $(BUILD)/campaign/$(basename $(basename $(notdir $(CAMPAIGN)))) --workers $(WORKERS)
+
 .PHONY: bench
 bench: setup firmware native avrsim planner
 	$(PY) -m bench.run --out $(BUILD)/bench
@@ -152,4 +159,5 @@ help:
 	@echo "make demo    plan, upload and swim the paper's pool mission in the simulator"
 	@echo "make test    every test (sets itself up on a fresh Debian 12 machine)"
 	@echo "make sim [SCENARIO=hil/scenarios/....toml] [BACKEND=native|avr]   one pool run into build/sim"
+	@echo "make campaign [CAMPAIGN=hil/scenarios/campaigns/....campaign.toml] [WORKERS=2]   Monte-Carlo trials into build/campaign"
 	@echo "make setup | firmware | native | planner | bench | fuzz FUZZ_S=60 | flash PORT=/dev/ttyACM0 | clean"

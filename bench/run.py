@@ -10,6 +10,8 @@
 - holding up (issue 10): bench.abuse (1 MiB random per UART), bench.link_faults (100 trials
   per fault setting), bench.power_loss (500 resets in uploads and in clears), bench.watchdog
   (1500 random hang sites)
+- campaign: bench.campaign (issue 9: `sur-sim campaign` trials per second per worker with 1 and
+  2 workers on a subset of the encounter campaigns, and the full grid's cost at that rate)
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import abuse, camera, firmware, link_faults, power_loss, swim, watchdog
+from bench import abuse, camera, campaign, firmware, link_faults, power_loss, swim, watchdog
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -44,6 +46,10 @@ def main(argv=None) -> int:
         res = mod.run(a.out)
         print(mod.summary(res), flush=True)
         print(f"   (written to {a.out})\n", flush=True)
+    print("== campaign", flush=True)
+    cres = campaign.run(a.out / "campaign", trials=2 if a.quick else 4)
+    print(campaign.summary(cres), flush=True)
+    print(f"   (written to {a.out / 'campaign' / 'campaign.json'})\n", flush=True)
     print("== planners", flush=True)
     cmd = [sys.executable, "-m", "sur", "bench", "planners", "--out", str(a.out / "planners")]
     if a.quick:

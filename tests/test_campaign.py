@@ -170,7 +170,7 @@ def dask_cluster(tmp_path_factory):
             p.terminate()
         for p in reversed(procs):
             try:
-                p.wait(timeout=20)
+                p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait(timeout=10)
@@ -255,3 +255,41 @@ def test_failed_trials_are_rows_and_the_campaign_goes_on(tmp_path, dask_cluster)
     s, = read_rows(out / "summary.csv")
     assert (s["trials"], s["errors"], s["n"], s["n_error"]) == ("2", "2", "0", "2")
     assert "errors: 2" in (out / "report.md").read_text()
+
+
+@pytest.mark.native
+@pytest.mark.slow
+def test_bench_campaign_smoke_on_a_local_cluster(tmp_path):
+    """bench.campaign's smoke: one geometry, one method, one trial on a LocalCluster of one
+    worker (the default cluster of `sur-sim campaign`); the full grid's size."""
+    from bench import campaign as bc
+    res = bc.run(tmp_path, trials=1, geometries=["static"], sigmas=["0.0"], methods=["none"], workers=(1,))
+    r = res["by_workers"]["1"]
+    assert r["runs"] == 2 and r["results"] == {"collision": 1}      # no avoidance: it hits the static sphere
+    assert 0 < r["runs_per_s_per_worker"] == r["runs_per_s"]
+    assert 30.0 < r["sim_s_per_trial"] < 45.0
+    # 11 moving geometries x 3 speeds x 3 sigmas x 5 methods + 2 static x 3 sigmas x 5 methods
+    assert res["full_grid"]["cells"] == 11 * 45 + 2 * 15 == 525
+    assert res["full_grid"]["runs"] == 525 * 300 + 13 * 300
+    rows = read_rows(tmp_path / "w1" / "static.campaign" / "trials.csv")
+    assert len(rows) == 1 and float(rows[0]["min_clearance_m"]) < 0 and rows[0]["collisions"] == "1"
+
+
+@pytest.mark.native
+def test_a_task_that_never_returns_is_given_up(tmp_path, dask_cluster):
+    """A trial that hangs where its own timeout cannot act (stalled_trial, seed 0) is given up
+    after hard_timeout_s: an error row, its worker restarted, the other trials done."""
+    from distributed import Client
+
+    from hil.campaign.runner import run_campaign
+    from hil.campaign.trial import stalled_trial
+    camp = load_campaign(_write(tmp_path, f'base = "{CAMPAIGNS / "static.toml"}"\ntrials = 3\nseed = 0\n'
+                                          f'baseline = false\n'))
+    t0 = time.monotonic()
+    with Client(dask_cluster, timeout="20s") as c:
+        run_campaign(camp, tmp_path / "out", client=c, show_progress=False, trial_fn=stalled_trial, hard_timeout_s=3.0)
+        c.wait_for_workers(2, timeout=60)          # the restarted worker is back for the next tests
+    assert time.monotonic() - t0 < 45
+    rows = read_rows(tmp_path / "out" / "trials.csv")
+    assert [(r["seed"], r["result"]) for r in rows] == [("0", "error"), ("1", "complete"), ("2", "complete")]
+    assert rows[0]["error"] == "hard timeout: the task did not return within 3 s"

@@ -98,9 +98,12 @@ def _extra(a, b):
 
 
 def run_campaign(camp: Campaign, out, workers: int | None = None, scheduler: str | None = None,
-                 keep_runs: bool = False, show_progress: bool | None = None, client=None) -> dict:
+                 keep_runs: bool = False, show_progress: bool | None = None, client=None,
+                 trial_fn=run_trial, hard_timeout_s: float | None = None) -> dict:
     """Runs every trial; writes the outputs into ``out``; returns the report's figures
-    (hil.campaign.report.write_report)."""
+    (hil.campaign.report.write_report). ``client``: an open dask client to use (not closed);
+    ``trial_fn``: the task (tests); ``hard_timeout_s``: when a task that never returns is
+    given up (default 2 x timeout_s + 60 s)."""
     from distributed import wait
 
     out = Path(out)
@@ -140,7 +143,7 @@ def run_campaign(camp: Campaign, out, workers: int | None = None, scheduler: str
     try:
         nthreads = max(1, sum(client.nthreads().values()))
         window = IN_FLIGHT_PER_THREAD * nthreads
-        hard_s = 2 * camp.timeout_s + 60.0
+        hard_s = hard_timeout_s if hard_timeout_s is not None else 2 * camp.timeout_s + 60.0
         pending: dict = {}            # future -> (task, submitted at)
         next_task = 0
 
@@ -152,7 +155,7 @@ def run_campaign(camp: Campaign, out, workers: int | None = None, scheduler: str
                 if keep_runs:
                     keep = str(runs / ("baseline" if kind == "baseline" else f"c{cell.index}") / f"t{i}")
                 key = f"sur-{kind}-{'b' if cell is None else cell.index}-{i}-{tag}"
-                fut = client.submit(run_trial, base, ov, s, camp.timeout_s, keep, key=key, pure=False)
+                fut = client.submit(trial_fn, base, ov, s, camp.timeout_s, keep, key=key, pure=False)
                 pending[fut] = (tasks[next_task], time.monotonic())
                 next_task += 1
 

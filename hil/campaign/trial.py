@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 
-__all__ = ["run_trial", "FIGURES", "TrialTimeout"]
+__all__ = ["run_trial", "FIGURES", "TrialTimeout", "stalled_trial"]
 
 #: the report's figures a row carries, in trials.csv order (after trial, the cell, seed)
 FIGURES = ("result", "min_clearance_m", "collisions", "path_length_m", "mission_time_s", "sim_time_s",
@@ -51,3 +51,12 @@ def run_trial(base: str, overrides: list, seed: int, timeout_s: float, out_dir: 
         row["error"] = msg[:500]
     row["wall_time_s"] = round(time.perf_counter() - t0, 3)
     return row
+
+
+def stalled_trial(base: str, overrides: list, seed: int, timeout_s: float, out_dir: str | None = None) -> dict:
+    """A stand-in for a trial that hangs below Python for one seed (seed 0: it never returns),
+    the others a quick fake row: for the test of the campaign's hard timeout."""
+    if seed == 0:
+        while True:
+            time.sleep(1.0)
+    return {"seed": seed, "error": "", "result": "complete", "wall_time_s": 0.0}
