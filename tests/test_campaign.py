@@ -94,7 +94,8 @@ def test_variants_are_an_axis_not_a_product(tmp_path):
     assert all(abs((q[1] - p[1]) - dx) < 1e-9 and q[0] == p[0] and q[3] == p[3] for p, q in zip(path0, jp))
     ov = trial_overrides(camp, c0, 7)
     assert [k for k, _ in ov] == ["sensors.camera.velocity_sigma_mps", "sim.avoid", "robot.params.AVOID_K",
-                                  "obstacle.0.path", "obstacle.0.path"]
+                                  "obstacle.0.path"]
+    assert ov[-1][1] == jp
 
 
 @pytest.mark.parametrize("text, key", [
@@ -278,18 +279,29 @@ def test_bench_campaign_smoke_on_a_local_cluster(tmp_path):
 @pytest.mark.native
 def test_a_task_that_never_returns_is_given_up(tmp_path, dask_cluster):
     """A trial that hangs where its own timeout cannot act (stalled_trial, seed 0) is given up
-    after hard_timeout_s: an error row, its worker restarted, the other trials done."""
+    after hard_timeout_s: an error row, its worker restarted, the other trials done; while it
+    hangs, the finished rows are already in trials.partial.csv (a killed campaign keeps them)."""
     from distributed import Client
 
     from hil.campaign.runner import run_campaign
     from hil.campaign.trial import stalled_trial
     camp = load_campaign(_write(tmp_path, f'base = "{CAMPAIGNS / "static.toml"}"\ntrials = 3\nseed = 0\n'
                                           f'baseline = false\n'))
+    import threading
     t0 = time.monotonic()
+    partial = tmp_path / "out" / "trials.partial.csv"
+    seen = []
     with Client(dask_cluster, timeout="20s") as c:
-        run_campaign(camp, tmp_path / "out", client=c, show_progress=False, trial_fn=stalled_trial, hard_timeout_s=3.0)
+        th = threading.Thread(target=run_campaign, args=(camp, tmp_path / "out"),
+                              kwargs=dict(client=c, show_progress=False, trial_fn=stalled_trial, hard_timeout_s=3.0))
+        th.start()
+        while th.is_alive() and len(seen) < 2:     # the finished rows are on disk while it waits
+            seen = read_rows(partial) if partial.is_file() else []
+            time.sleep(0.05)
+        th.join(timeout=60)
         c.wait_for_workers(2, timeout=60)          # the restarted worker is back for the next tests
-    assert time.monotonic() - t0 < 45
+    assert sorted((r["seed"], r["result"]) for r in seen) == [("1", "complete"), ("2", "complete")]
+    assert time.monotonic() - t0 < 45 and not partial.exists()
     rows = read_rows(tmp_path / "out" / "trials.csv")
     assert [(r["seed"], r["result"]) for r in rows] == [("0", "error"), ("1", "complete"), ("2", "complete")]
     assert rows[0]["error"] == "hard timeout: the task did not return within 3 s"

@@ -295,8 +295,11 @@ def jitter_for(camp: Campaign, cell: Cell, seed: int) -> list:
 
 
 def trial_overrides(camp: Campaign, cell: Cell, seed: int) -> list:
-    """Everything `sur-sim run BASE --seed SEED --set ...` needs for this trial, in order."""
-    return list(cell.overrides) + jitter_for(camp, cell, seed)
+    """Everything `sur-sim run BASE --seed SEED --set ...` needs for this trial, in order (a
+    key set again later, e.g. a jittered path, is given once, with its last value)."""
+    ov = list(cell.overrides) + jitter_for(camp, cell, seed)
+    last = {k: i for i, (k, _) in enumerate(ov)}
+    return [(k, v) for i, (k, v) in enumerate(ov) if last[k] == i]
 
 
 def load_campaign(path) -> Campaign:
