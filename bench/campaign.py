@@ -48,12 +48,17 @@ def _dump(doc: dict) -> str:
     return "\n".join(out) + "\n"
 
 
-def subset_campaign(geometry: str, trials: int, sigmas=None, speeds=None, methods=None, seed: int = 1) -> str:
-    """A campaign file's text: the geometry's campaign cut down to the subset."""
+def subset_campaign(geometry: str, trials: int, sigmas=None, speeds=None, methods=None, seed: int = 1,
+                    duration_s: float | None = None, baseline: bool = True) -> str:
+    """A campaign file's text: the geometry's campaign cut down to the subset (``duration_s``:
+    a shorter sim.duration_s for the trials, for smoke tests)."""
     doc = tomllib.loads((CAMPAIGNS / f"{geometry}.campaign.toml").read_text())
     doc["base"] = str(CAMPAIGNS / doc["base"])
     doc["trials"] = trials
     doc["seed"] = seed
+    doc["baseline"] = baseline
+    if duration_s is not None:
+        doc["grid"]["sim.duration_s"] = [float(duration_s)]
     if sigmas is not None:
         doc["grid"]["sensors.camera.velocity_sigma_mps"] = [float(s) for s in sigmas]
     if methods is not None:
@@ -75,14 +80,14 @@ def full_grid_runs() -> dict:
 
 
 def run(out: Path, trials: int = 4, geometries=("head_on", "cross90_left"), sigmas=("0.0",), speeds=("0.10",),
-        methods=("timing k=1.5", "immediate"), workers=(1, 2)) -> dict:
+        methods=("timing k=1.5", "immediate"), workers=(1, 2), duration_s=None, baseline=True) -> dict:
     from hil.campaign.runner import connect, run_campaign
     from hil.campaign.spec import load_campaign
     out.mkdir(parents=True, exist_ok=True)
     camps = []
     for g in geometries:
         p = out / f"{g}.campaign.toml"
-        p.write_text(subset_campaign(g, trials, sigmas, speeds, methods))
+        p.write_text(subset_campaign(g, trials, sigmas, speeds, methods, duration_s=duration_s, baseline=baseline))
         camps.append(load_campaign(p))
     res = {"trials_per_cell": trials, "geometries": list(geometries), "sigmas": list(sigmas), "speeds": list(speeds),
            "methods": list(methods), "by_workers": {}}

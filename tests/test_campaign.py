@@ -1,6 +1,10 @@
 """`sur-sim campaign`: the campaign file, the statistics, a small campaign on a real dask cluster
 (`dask scheduler` and two `dask worker` processes) with one trial rerun alone with `sur-sim run`,
-error rows, and the encounter files."""
+error rows, and the encounter files.
+
+The runs use the native build, but these tests are about the campaign's machinery: they are
+not marked `native`, so the ASan + UBSan pass of `make test` does not run them again (it took
+100 s there against 50 s plain; the native core's sanitizer coverage is the other tests')."""
 
 from __future__ import annotations
 
@@ -151,7 +155,7 @@ def dask_cluster(tmp_path_factory):
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     logs = tmp_path_factory.mktemp("dask")
-    env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON="False")
+    env = dict(os.environ)
     procs = []
     try:
         procs.append(subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
@@ -182,6 +186,7 @@ trials = 2
 seed = 11
 [grid]
 "sensors.camera.velocity_sigma_mps" = [0.05]
+"sim.duration_s" = [18.0]
 [jitter]
 "obstacle.0.path" = [0.0, 0.05, 0.05, 0.0]
 [[variant]]
@@ -195,7 +200,6 @@ name = "immediate"
 """
 
 
-@pytest.mark.native
 @pytest.mark.slow
 def test_campaign_on_a_scheduler_and_one_trial_rerun_alone(tmp_path, dask_cluster):
     camp = _write(tmp_path, SMALL.format(base=CAMPAIGNS / "head_on.toml"))
@@ -205,11 +209,13 @@ def test_campaign_on_a_scheduler_and_one_trial_rerun_alone(tmp_path, dask_cluste
     assert time.monotonic() - t0 < 60
     rows = read_rows(out / "trials.csv")
     head = list(rows[0])
-    assert head[:3] == ["trial", "sensors.camera.velocity_sigma_mps", "variant"]
-    assert head[3:9] == ["seed", "result", "min_clearance_m", "collisions", "path_length_m", "mission_time_s"]
+    assert head[:4] == ["trial", "sensors.camera.velocity_sigma_mps", "sim.duration_s", "variant"]
+    assert head[4:10] == ["seed", "result", "min_clearance_m", "collisions", "path_length_m", "mission_time_s"]
     assert [(r["trial"], r["variant"], r["seed"]) for r in rows] == [
         ("0", "timing k=2.0", "11"), ("1", "timing k=2.0", "12"), ("0", "immediate", "11"), ("1", "immediate", "12")]
-    assert all(r["result"] in ("complete", "collision", "timeout", "fault") and r["error"] == "" for r in rows)
+    # 18 s: past the meeting point (15.3 s), short of the end: the obstacle is hit, the mission not done
+    assert all(r["result"] == "timeout" and r["error"] == "" and r["collisions"] == "1" for r in rows)
+    assert all(float(r["sim_time_s"]) == 18.0 and float(r["min_clearance_m"]) < 0 for r in rows)
     base = read_rows(out / "baseline.csv")
     assert [b["seed"] for b in base] == ["11", "12"] and all(b["result"] == "complete" for b in base)
     for r in rows:     # extra path and time against the same seed's baseline, exactly
@@ -243,7 +249,7 @@ def test_campaign_on_a_scheduler_and_one_trial_rerun_alone(tmp_path, dask_cluste
     assert format_value(sum(t["reached"] for t in alone["targets"])) == r["targets_reached"]
 
 
-@pytest.mark.native
+@pytest.mark.slow
 def test_failed_trials_are_rows_and_the_campaign_goes_on(tmp_path, dask_cluster):
     """A trial over its timeout_s is an error row with its message; the campaign finishes."""
     text = f'base = "{CAMPAIGNS / "static.toml"}"\ntrials = 2\nseed = 3\ntimeout_s = 0.001\nbaseline = false\n'
@@ -258,25 +264,26 @@ def test_failed_trials_are_rows_and_the_campaign_goes_on(tmp_path, dask_cluster)
     assert "errors: 2" in (out / "report.md").read_text()
 
 
-@pytest.mark.native
 @pytest.mark.slow
 def test_bench_campaign_smoke_on_a_local_cluster(tmp_path):
     """bench.campaign's smoke: one geometry, one method, one trial on a LocalCluster of one
     worker (the default cluster of `sur-sim campaign`); the full grid's size."""
     from bench import campaign as bc
-    res = bc.run(tmp_path, trials=1, geometries=["static"], sigmas=["0.0"], methods=["none"], workers=(1,))
+    res = bc.run(tmp_path, trials=1, geometries=["static"], sigmas=["0.0"], methods=["none"], workers=(1,),
+                 duration_s=18.0, baseline=False)
     r = res["by_workers"]["1"]
-    assert r["runs"] == 2 and r["results"] == {"collision": 1}      # no avoidance: it hits the static sphere
+    assert r["runs"] == 1 and r["results"] == {"timeout": 1}        # 18 s: it hits the sphere, not done
     assert 0 < r["runs_per_s_per_worker"] == r["runs_per_s"]
-    assert 30.0 < r["sim_s_per_trial"] < 45.0
+    assert r["sim_s_per_trial"] == 18.0
     # 11 moving geometries x 3 speeds x 3 sigmas x 5 methods + 2 static x 3 sigmas x 5 methods
     assert res["full_grid"]["cells"] == 11 * 45 + 2 * 15 == 525
     assert res["full_grid"]["runs"] == 525 * 300 + 13 * 300
     rows = read_rows(tmp_path / "w1" / "static.campaign" / "trials.csv")
     assert len(rows) == 1 and float(rows[0]["min_clearance_m"]) < 0 and rows[0]["collisions"] == "1"
+    assert rows[0]["sim.duration_s"] == "18.0"
 
 
-@pytest.mark.native
+@pytest.mark.slow
 def test_a_task_that_never_returns_is_given_up(tmp_path, dask_cluster):
     """A trial that hangs where its own timeout cannot act (stalled_trial, seed 0) is given up
     after hard_timeout_s: an error row, its worker restarted, the other trials done; while it
