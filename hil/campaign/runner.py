@@ -107,9 +107,8 @@ def run_campaign(camp: Campaign, out, workers: int | None = None, scheduler: str
     from distributed import wait
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    runs = out / "runs"
-    base = str(camp.base)
+    runs = out.resolve() / "runs"          # workers may run elsewhere: absolute paths
+    base = str(camp.base.resolve())
     # the tasks: (kind, cell, trial index, seed, overrides)
     tasks = []
     if camp.baseline:
@@ -119,17 +118,17 @@ def run_campaign(camp: Campaign, out, workers: int | None = None, scheduler: str
         for i, s in enumerate(camp.seeds()):
             tasks.append(("trial", cell, i, s, trial_overrides(camp, cell, s)))
 
+    own = client is None
+    cluster = None
+    if own:                      # before anything is written: no scheduler, no files
+        client, cluster = connect(workers, scheduler)
+    out.mkdir(parents=True, exist_ok=True)
     columns = trial_columns(camp)
     partial = out / "trials.partial.csv"
     pf = open(partial, "w", newline="")
     pw = csv.writer(pf, lineterminator="\n")
     pw.writerow(["kind"] + columns)
     pf.flush()
-
-    own = client is None
-    cluster = None
-    if own:
-        client, cluster = connect(workers, scheduler)
     bar = None
     if show_progress is None:
         show_progress = sys.stderr.isatty()

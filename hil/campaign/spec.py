@@ -107,7 +107,7 @@ def loads_campaign(text: str, path) -> Campaign:
     if not isinstance(doc["base"], str) or not doc["base"]:
         raise _err(file, "base", f"must be a file name (string), got {doc['base']!r}")
     base = Path(doc["base"])
-    base = base if base.is_absolute() else path.parent / base
+    base = (base if base.is_absolute() else path.parent / base).resolve()
     if not base.is_file():
         raise _err(file, "base", f"no such file: {base}")
     if "trials" not in doc:
