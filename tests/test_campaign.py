@@ -312,3 +312,31 @@ def test_a_task_that_never_returns_is_given_up(tmp_path, dask_cluster):
     rows = read_rows(tmp_path / "out" / "trials.csv")
     assert [(r["seed"], r["result"]) for r in rows] == [("0", "error"), ("1", "complete"), ("2", "complete")]
     assert rows[0]["error"] == "hard timeout: the task did not return within 3 s"
+
+
+def test_combine_pools_methods_and_pairs_over_campaigns(tmp_path):
+    from hil.campaign.combine import combine
+    head = ["trial", "speed", "variant", "seed", "result", "collisions", "extra_path_m", "extra_time_s", "avoid",
+            "cell", "error"]
+
+    def write(d, rows):
+        d.mkdir()
+        with open(d / "trials.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(head)
+            w.writerows(rows)
+    a = [[i, "0.10", "timing k=1.5", i + 1, "complete", 0, float(i + 1), 1.0, "timing", 0, ""] for i in range(6)]
+    a += [[i, "0.10", "immediate", i + 1, "collision" if i == 0 else "complete", int(i == 0), 1.5 * (i + 1), 2.0,
+           "immediate", 1, ""] for i in range(6)]
+    a += [[0, "0.05", "immediate", 1, "error", "", "", "", "immediate", 2, "boom"]]   # no timing partner
+    write(tmp_path / "a", a)
+    write(tmp_path / "b", [[i, "0.10", "none", i + 1, "collision", 1, 0.0, 0.0, "none", 0, ""] for i in range(4)])
+    res = combine([tmp_path / "a", tmp_path / "b"])
+    m = {x["method"]: x for x in res["methods"]}
+    assert (m["immediate"]["n"], m["immediate"]["collided"], m["immediate"]["errors"]) == (6, 1, 1)
+    assert (m["immediate"]["ci_low"], m["immediate"]["ci_high"]) == wilson(1, 6)
+    assert (m["none"]["n"], m["none"]["rate"]) == (4, 1.0) and m["timing k=1.5"]["collided"] == 0
+    p = {x["metric"]: x for x in res["paired"]}
+    assert p["extra_path_m"]["n"] == 6 and p["extra_path_m"]["p"] == pytest.approx(0.03125)
+    assert p["extra_path_m"]["rel_reduction"] == pytest.approx(1 - 3.5 / 5.25)
+    assert p["extra_time_s"]["rel_reduction"] == pytest.approx(0.5)

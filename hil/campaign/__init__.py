@@ -6,5 +6,6 @@
 - runner: the cluster (LocalCluster or --scheduler), the rows, trials.csv / summary.csv;
 - stats: Wilson intervals, percentiles, the paired Wilcoxon test;
 - report: summary.csv, paired.csv, report.md and its plots;
-- encounters: writes the encounter campaigns of hil/scenarios/campaigns/.
+- encounters: writes the encounter campaigns of hil/scenarios/campaigns/;
+- combine: the collision rate per method and the paired test pooled over several campaigns.
 """
