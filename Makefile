@@ -132,7 +132,7 @@ sim: setup firmware native avrsim planner
 CAMPAIGN ?= hil/scenarios/campaigns/head_on.campaign.toml
 WORKERS  ?= 2
 .PHONY: campaign
-campaign: setup native planner
+campaign: setup native
 	$(VENV)/bin/sur-sim campaign $(CAMPAIGN) --out $(BUILD)/campaign/$(basename $(basename $(notdir $(CAMPAIGN)))) --workers $(WORKERS)
 
 .PHONY: bench
