@@ -16,6 +16,7 @@ measured 2-worker rate.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import sys
 import time
@@ -96,28 +97,37 @@ def run(out: Path, trials: int = 4, geometries=("head_on", "cross90_left"), sigm
         try:
             runs = wall = 0.0
             sim = 0.0
+            cpu: list[float] = []
             results: dict = {}
             for c in camps:
                 t0 = time.perf_counter()
                 fig = run_campaign(c, out / f"w{n}" / c.path.stem, client=client, show_progress=False)
                 wall += time.perf_counter() - t0
                 runs += fig["trials"] + fig["baseline_runs"]
-                import csv
-                with open(out / f"w{n}" / c.path.stem / "trials.csv") as f:
+                d = out / f"w{n}" / c.path.stem
+                with open(d / "trials.csv") as f:
                     for r in csv.DictReader(f):
                         results[r["result"]] = results.get(r["result"], 0) + 1
                         sim += float(r["sim_time_s"] or 0.0)
+                        cpu.append(float(r["cpu_time_s"]))
+                if (d / "baseline.csv").is_file():
+                    with open(d / "baseline.csv") as f:
+                        cpu += [float(r["cpu_time_s"]) for r in csv.DictReader(f)]
         finally:
             client.close()
             cluster.close()
         res["by_workers"][str(n)] = {"runs": int(runs), "wall_s": round(wall, 2), "runs_per_s": round(runs / wall, 4),
                                      "runs_per_s_per_worker": round(runs / wall / n, 4),
                                      "sim_s_per_trial": round(sim / max(1, sum(results.values())), 2),
+                                     "cpu_s_per_run": round(sum(cpu) / max(1, len(cpu)), 3),
                                      "results": results}
     full = full_grid_runs()
     rate = res["by_workers"][str(max(workers))]["runs_per_s"]
     full["hours_at_measured_rate"] = round(full["runs"] / rate / 3600, 1)
     full["workers"] = max(workers)
+    cpu_run = res["by_workers"][str(max(workers))]["cpu_s_per_run"]
+    full["cpu_s_per_run"] = cpu_run
+    full["core_hours"] = round(full["runs"] * cpu_run / 3600, 1)
     res["full_grid"] = full
     (out / "campaign.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
@@ -128,10 +138,13 @@ def summary(res: dict) -> str:
              f"{len(res['methods'])} methods x {res['trials_per_cell']} trials + baselines):"]
     for n, r in res["by_workers"].items():
         lines.append(f"  {n} worker(s): {r['runs']} runs in {r['wall_s']:.1f} s = {r['runs_per_s']:.3f} runs/s, "
-                     f"{r['runs_per_s_per_worker']:.3f} per worker ({r['sim_s_per_trial']:.1f} simulated s per trial)")
+                     f"{r['runs_per_s_per_worker']:.3f} per worker ({r['sim_s_per_trial']:.1f} simulated s per trial, "
+                     f"{r['cpu_s_per_run']:.2f} CPU s per run in the worker: {1 / r['cpu_s_per_run']:.3f} runs/s "
+                     f"per uncontended worker)")
     f = res["full_grid"]
     lines.append(f"  full grid: {f['cells']} cells, {f['trials']} trials + {f['baseline_runs']} baseline runs = "
-                 f"{f['runs']} runs: {f['hours_at_measured_rate']} h at the {f['workers']}-worker rate")
+                 f"{f['runs']} runs: {f['hours_at_measured_rate']} h at the {f['workers']}-worker rate; "
+                 f"{f['core_hours']} core-hours of worker CPU")
     return "\n".join(lines)
 
 

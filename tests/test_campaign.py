@@ -274,7 +274,7 @@ def test_bench_campaign_smoke_on_a_local_cluster(tmp_path):
     r = res["by_workers"]["1"]
     assert r["runs"] == 1 and r["results"] == {"timeout": 1}        # 18 s: it hits the sphere, not done
     assert 0 < r["runs_per_s_per_worker"] == r["runs_per_s"]
-    assert r["sim_s_per_trial"] == 18.0
+    assert r["sim_s_per_trial"] == 18.0 and 0 < r["cpu_s_per_run"] < 60
     # 11 moving geometries x 3 speeds x 3 sigmas x 5 methods + 2 static x 3 sigmas x 5 methods
     assert res["full_grid"]["cells"] == 11 * 45 + 2 * 15 == 525
     assert res["full_grid"]["runs"] == 525 * 300 + 13 * 300

@@ -26,7 +26,7 @@ __all__ = ["combine", "main"]
 
 FIGURE_COLUMNS = {"trial", "seed", "result", "min_clearance_m", "collisions", "path_length_m", "mission_time_s",
                   "extra_path_m", "extra_time_s", "sim_time_s", "targets_reached", "targets", "contacts", "avoid",
-                  "params_unanswered", "cell", "error", "overrides", "wall_time_s"}
+                  "params_unanswered", "cell", "error", "overrides", "wall_time_s", "cpu_time_s"}
 
 
 def _f(v):

@@ -54,11 +54,11 @@ def trial_columns(camp: Campaign) -> list[str]:
                                         "mission_time_s", "extra_path_m", "extra_time_s"]
             + [f for f in FIGURES if f not in ("result", "min_clearance_m", "collisions", "path_length_m",
                                                "mission_time_s")]
-            + ["cell", "error", "overrides", "wall_time_s"])
+            + ["cell", "error", "overrides", "wall_time_s", "cpu_time_s"])
 
 
 BASELINE_COLUMNS = ["seed", "result", "path_length_m", "mission_time_s", "min_clearance_m", "sim_time_s",
-                    "targets_reached", "targets", "error", "overrides", "wall_time_s"]
+                    "targets_reached", "targets", "error", "overrides", "wall_time_s", "cpu_time_s"]
 
 
 def write_atomic(path: Path, text: str | bytes) -> None:

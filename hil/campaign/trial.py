@@ -24,6 +24,7 @@ class TrialTimeout(Exception):
 def run_trial(base: str, overrides: list, seed: int, timeout_s: float, out_dir: str | None = None) -> dict:
     """The row of one trial; never raises (a failure is result "error" with its message)."""
     t0 = time.perf_counter()
+    c0 = time.process_time()
     row: dict = {"seed": seed, "error": ""}
     try:
         from hil.scenario import load
@@ -50,6 +51,7 @@ def run_trial(base: str, overrides: list, seed: int, timeout_s: float, out_dir: 
         msg = f"{type(e).__name__}: {e}".replace("\n", " ")
         row["error"] = msg[:500]
     row["wall_time_s"] = round(time.perf_counter() - t0, 3)
+    row["cpu_time_s"] = round(time.process_time() - c0, 3)    # the worker process's CPU: load-independent
     return row
 
 
