@@ -236,17 +236,21 @@ def write_report(camp: Campaign, rows: list[dict], baseline_rows: list[dict], ou
     plots = _plots(camp, summary, rows, pooled_pairs, out)
     n_tasks = len(rows) + len(baseline_rows)
     errors = [r for r in rows + baseline_rows if r["result"] == "error"]
+    cpu = [r["cpu_time_s"] for r in rows + baseline_rows if r.get("cpu_time_s") is not None]
+    cpu_run = sum(cpu) / len(cpu) if cpu else math.nan
     unanswered = Counter(p for r in rows + baseline_rows for p in (r.get("params_unanswered") or "").split())
     figures = {"trials": len(rows), "baseline_runs": len(baseline_rows), "errors": len(errors),
                "wall_s": round(wall_s, 3), "threads": nthreads,
                "tasks_per_s": round(n_tasks / wall_s, 4) if wall_s > 0 else None,
                "tasks_per_s_per_worker": round(n_tasks / wall_s / nthreads, 4) if wall_s > 0 else None,
+               "cpu_s_per_run": round(cpu_run, 3) if cpu else None,
                "methods": methods, "paired_all": [p for p in paired if p["context"] == "all"]}
     L = [f"# Campaign {camp.path.name}", "",
          f"- base: `{camp.base}`; {len(camp.cells)} cells x {camp.trials} trials (seeds {camp.seed} .. "
          f"{camp.seed + camp.trials - 1}, the same in every cell){'; a no-obstacle baseline per seed' if camp.baseline else ''}",
          f"- {n_tasks} runs in {wall_s:.1f} s on {nthreads} worker thread(s): "
-         f"{figures['tasks_per_s']} runs/s, {figures['tasks_per_s_per_worker']} per worker",
+         f"{figures['tasks_per_s']} runs/s, {figures['tasks_per_s_per_worker']} per worker; "
+         f"{_fmt(cpu_run)} CPU s per run in the workers",
          f"- errors: {len(errors)}" + (f" (first: {errors[0]['error']})" if errors else ""), ""]
     if unanswered:
         L += ["Parameters the robot did not answer (PARAM_SET without PARAM_VALUE: unknown to this firmware, "
