@@ -290,7 +290,7 @@ def jitter_for(camp: Campaign, cell: Cell, seed: int) -> list:
     if not camp.jitter:
         return []
     rng = np.random.default_rng([seed, 0x7A11E5])
-    draws = [rng.uniform(-1.0, 1.0, size=16) for _ in camp.jitter]
+    draws = [rng.uniform(-1.0, 1.0, size=max(16, np.size(hw))) for hw in camp.jitter.values()]
     return _jitter_values(camp, cell.overrides, draws)
 
 
