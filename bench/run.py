@@ -13,6 +13,8 @@
   per fault setting), bench.power_loss (500 resets in uploads and in clears), bench.watchdog
   (1500 random hang sites), bench.signing (MAVLink 2 signing: flash, RAM, cycles per
   verified packet and per signed frame on the AVR image)
+- campaign: bench.campaign (issue 9: `sur-sim campaign` trials per second per worker with 1 and
+  2 workers on a subset of the encounter campaigns, and the full grid's cost at that rate)
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import abuse, camera, firmware, link_faults, power_loss, signing, sim_speed, swim, watchdog
+from bench import abuse, camera, campaign, firmware, link_faults, power_loss, signing, sim_speed, swim, watchdog
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -50,6 +52,10 @@ def main(argv=None) -> int:
         res = mod.run(a.out)
         print(mod.summary(res), flush=True)
         print(f"   (written to {a.out})\n", flush=True)
+    print("== campaign", flush=True)
+    cres = campaign.run(a.out / "campaign", trials=2 if a.quick else 4)
+    print(campaign.summary(cres), flush=True)
+    print(f"   (written to {a.out / 'campaign' / 'campaign.json'})\n", flush=True)
     print("== planners", flush=True)
     cmd = [sys.executable, "-m", "sur", "bench", "planners", "--out", str(a.out / "planners")]
     if a.quick:

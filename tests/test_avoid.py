@@ -244,8 +244,13 @@ def test_occupied_target_is_skipped_after_confirmation(u):
     tab = ffi.new("obst_table_t *")
     u.lib.obst_init(tab)
     put_obstacle(tab, 0, 2.0, 1.0, 0.2, 0.0, 0.0, oid=3)
-    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 0.894, "des_y": 0.447,
-                                     "des_yaw": math.atan2(1, 2), "des_speed": 0.15})
+    far = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 0.894, "des_y": 0.447,
+                                       "des_yaw": math.atan2(1, 2), "des_speed": 0.15})
+    # seen from 2.3 m away it is not confirmed (the camera ranges it roughly from there)
+    assert not any(u.lib.avoid_update(a, c, tab, far, 2.05, 1.0, 0.2, 0.2, k * 80, 0.08) for k in range(20))
+    u.lib.avoid_init(a)
+    r = ffi.new("avoid_robot_t *", {"x": 1.2, "y": 0.55, "z": 0.2, "des_x": 0.884, "des_y": 0.468,
+                                     "des_yaw": math.atan2(0.45, 0.85), "des_speed": 0.15})
     skips = [bool(u.lib.avoid_update(a, c, tab, r, 2.05, 1.0, 0.2, 0.2, k * 80, 0.08)) for k in range(20)]
     assert skips.index(True) == 12                  # confirmed after AVOID_SKIP_S = 1 s (13 x 0.08 s)
     assert a.occ_id == 3

@@ -229,7 +229,9 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
         /* a static obstacle on the current target: the robot cannot get there without touching */
         if (o->v[0] * o->v[0] + o->v[1] * o->v[1] < AVOID_STATIC_MPS * AVOID_STATIC_MPS) {
             float ex = tx - ox, ey = ty - oy, zo = AVOID_R_B_M + o->radius_m;
-            if (ex * ex + ey * ey < zo * zo && f_abs(tz - o->p[2]) < gap - c->margin_m) {
+            float rx = tx - r->x, ry = ty - r->y; /* checked from near: the camera sees it well */
+            if (ex * ex + ey * ey < zo * zo && f_abs(tz - o->p[2]) < gap - c->margin_m
+                && rx * rx + ry * ry < AVOID_SKIP_RANGE_M * AVOID_SKIP_RANGE_M) {
                 occupied = true;
                 occ_id = o->id;
             }

@@ -43,7 +43,8 @@
  * AVOID_V_DIVE than the shorter turn and less than the time to the zone (cylinders from the
  * surface to the floor never allow it).
  * Occupied target: a static obstacle (speed below AVOID_STATIC_MPS) whose expanded zone
- * holds the current target, seen so for AVOID_SKIP_S: the target is skipped.
+ * holds the current target, seen so for AVOID_SKIP_S from within AVOID_SKIP_RANGE_M of the
+ * target: the target is skipped.
  *
  * Cost: the update runs at 12.5 Hz (every 4th step, on the odd steps that have no depth or
  * roll loop); the conflict tests cost one square root per obstacle, the headings and turn
@@ -63,6 +64,7 @@
 #define AVOID_V_DIVE 0.10f       /* m/s, the rate of a depth change */
 #define AVOID_STATIC_MPS 0.03f   /* slower than this an obstacle counts as static */
 #define AVOID_SKIP_S 1.0f        /* an occupied target is confirmed for this long */
+#define AVOID_SKIP_RANGE_M 1.2f  /* ... from within this distance of it */
 #define AVOID_LOOK_S 2.0f        /* a candidate velocity must keep the robot in the volume this long */
 #define AVOID_EXTRAP_S 3.0f      /* an unseen obstacle moves on with its velocity this long at most */
 #define AVOID_EPS_MPS 0.01f      /* a boundary velocity is aimed this far outside the cone */

@@ -181,7 +181,7 @@ uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms)
     float dt = (float)(uint32_t)(now_ms - c->avoid_ms) * 0.001f;
     c->avoid_ms = now_ms;
     if (dt > 0.5f) {
-        dt = 0.5f; /* the first update after a pause */
+        dt = 4.0f / (float)CTL_TICK_HZ; /* the first update after a pause: one period */
     }
     float dx = g->item.x - c->nav.x, dy = g->item.y - c->nav.y;
     float dh = sqrtf(dx * dx + dy * dy);
