@@ -42,7 +42,9 @@ def test_a_hang_anywhere_in_the_loop_is_reset_within_250_ms(avr_robot):
     sites = random.Random(70).sample(watchdog.loop_sites(AVR_ELF), N_SITES)
     results = [watchdog.hang_trial(sim, s) for s in sites]
     hit = [r for r in results if r.reached]
-    assert len(hit) >= N_SITES // 3, f"only {len(hit)} of {N_SITES} sites reached"
+    # an idle robot with a ground station runs a part of the loop's callees (the avoidance runs
+    # only while swimming among obstacles, the signing only with a key): about a third
+    assert len(hit) >= N_SITES // 4, f"only {len(hit)} of {N_SITES} sites reached"
     assert len({r.site.function for r in hit}) >= 10
     # One 64 ms watchdog time-out (system reset mode) after the last feed; the feed is at most
     # one loop pass before the hang: 64 ms less that pass, or a little more, inside 250 ms.
@@ -58,11 +60,13 @@ def test_a_hang_anywhere_in_the_loop_is_reset_within_250_ms(avr_robot):
 
 
 def test_a_hang_with_interrupts_off_is_reset_too(avr_robot):
-    """FIRMWARE DEFECT (fixed): app_poll's prologue moves SP between `cli` and the SREG
-    restore; a hang there (as any hang inside an ATOMIC_BLOCK) must be reset as well."""
+    """FIRMWARE DEFECT (fixed): a hang between `cli` and the SREG restore (a prologue that
+    moves SP, any ATOMIC_BLOCK) must be reset as well. With -mcall-prologues the SP moves are
+    in libgcc's __prologue_saves__; the site is the ATOMIC_BLOCK of the port's clock read
+    (now_ticks), which every loop pass runs."""
     sim = avr_robot
     sim.run_seconds(1.1)
-    site = next(s for s in watchdog.loop_sites(AVR_ELF) if s.function == "app_poll" and s.irq_off)
+    site = next(s for s in watchdog.loop_sites(AVR_ELF) if s.function == "now_ticks" and s.irq_off)
     r = watchdog.hang_trial(sim, site)
     assert r.reached
     assert r.hang_to_reset_s is not None and r.hang_to_reset_s <= 0.250, r

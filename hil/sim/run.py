@@ -191,13 +191,14 @@ def score_targets(targets: list[dict], truth, t0: float, t1: float) -> None:
     closest approach) from the truth rows (t, x, y, z, ...) in the mission window [t0, t1],
     in mission order: target k is looked for only after target k-1 was reached (or, if it
     was missed, after its closest approach), and an entry needs the robot outside the sphere
-    first, so the return to the start is not "reached" while the robot waits at the start."""
+    first, so the return to the start is not "reached" while the robot waits at the start
+    (the first target excepted: a robot that starts inside its sphere has reached it)."""
     tr = np.asarray(truth, dtype=float)
     if tr.size == 0:
         return
     tr = tr[(tr[:, 0] >= t0 - 1e-9) & (tr[:, 0] <= t1 + 1e-9)]
     since = 0
-    for tg in targets:
+    for k, tg in enumerate(targets):
         seg = tr[since:]
         if len(seg) == 0:
             break
@@ -206,7 +207,9 @@ def score_targets(targets: list[dict], truth, t0: float, t1: float) -> None:
         tg["miss"] = float(d[k_min])
         outside = np.nonzero(d > tg["radius"])[0]
         inside = np.nonzero(d <= tg["radius"])[0]
-        if len(outside):                 # an entry: inside after having been outside
+        if k == 0 and len(inside) and inside[0] == 0:
+            pass                         # the first target is where the robot starts (e.g. a dive)
+        elif len(outside):               # an entry: inside after having been outside
             inside = inside[inside > outside[0]]
         else:
             inside = inside[:0]

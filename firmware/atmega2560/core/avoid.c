@@ -55,13 +55,7 @@ F_NOINLINE bool avoid_boundary_velocity(float px, float py, float r, float rv, f
 {
     float p2 = px * px + py * py;
     if (p2 <= r * r) {
-        /* inside the zone: straight away from the obstacle, turned to the side by 90 deg at
-         * most (the boundary of a cone that has opened to a half plane) */
-        float inv = p2 > 1e-12f ? 1.0f / sqrtf(p2) : 0.0f;
-        float bx = -(float)side * py * inv, by = (float)side * px * inv; /* across p */
-        *vx = s * (bx - px * inv) * 0.70710678f;
-        *vy = s * (by - py * inv) * 0.70710678f;
-        return true;
+        return false; /* inside the zone: no boundary (the caller goes straight away from it) */
     }
     float inv_p = 1.0f / sqrtf(p2);
     float ca = sqrtf(p2 - r * r) * inv_p, sa = r * inv_p; /* cos, sin of the half angle */

@@ -66,7 +66,7 @@
 #define AVOID_SKIP_S 1.0f        /* an occupied target is confirmed for this long */
 #define AVOID_SKIP_RANGE_M 1.2f  /* ... from within this distance of it */
 #define AVOID_LOOK_S 2.0f        /* a candidate velocity must keep the robot in the volume this long */
-#define AVOID_EXTRAP_S 3.0f      /* an unseen obstacle moves on with its velocity this long at most */
+#define AVOID_EXTRAP_S 10.0f     /* an unseen obstacle moves on with its velocity this long at most */
 #define AVOID_EPS_MPS 0.01f      /* a boundary velocity is aimed this far outside the cone */
 #define AVOID_FLIP_N 3u           /* ... or it is blocked and the other free for this many updates */
 
@@ -142,7 +142,7 @@ float avoid_time_to_zone(float px, float py, float vx, float vy, float r);
 
 /* The robot velocity of speed s whose relative velocity lies on the side's boundary of the
  * cone (p, r) inflated by rv, against an obstacle moving at (ox, oy). False when the speed
- * cannot get there (the obstacle is too fast on that side). */
+ * cannot get there (the obstacle is too fast on that side) or inside the zone (no cone). */
 bool avoid_boundary_velocity(float px, float py, float r, float rv, float ox, float oy, float s, int8_t side,
                              float *vx, float *vy);
 

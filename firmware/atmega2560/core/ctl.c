@@ -143,9 +143,10 @@ static void avoid_apply(ctl_t *c, const params_t *p)
     if (c->avoid.active) {
         g->yaw_sp = c->avoid.yaw_cmd;
         g->depth_sp = c->avoid.depth_cmd;
-        /* an emergency halves the speed: a tighter turn that dead reckoning follows better */
-        float v = par(p, PARAM_CRUISE_SPD) * (c->avoid.state == SUR_AVOID_STATE_EMERGENCY ? 0.5f : 1.0f);
-        g->surge_sp = v * turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
+        /* the guidance's speed law, but never below half speed: a robot that stops to turn
+         * lets an obstacle that comes at it close in */
+        float k = turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
+        g->surge_sp = par(p, PARAM_CRUISE_SPD) * (k > 0.5f ? k : 0.5f);
     }
 }
 

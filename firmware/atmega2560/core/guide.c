@@ -40,7 +40,8 @@ bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, f
         if (g->dist_m < g->best_m) {
             g->best_m = g->dist_m;
             g->receding = 0;
-        } else if (g->dist_m <= 0.5f * (need + g->item.accept_m) && g->receding < 255u) {
+        } else if (g->dist_m <= 0.5f * (need + g->item.accept_m) && g->receding < 255u
+                   && g->t_phase_s >= GUIDE_PASS_MIN_S) { /* not the bobbing of a robot at rest */
             g->receding++;
         }
         if (g->dist_m <= need || g->receding >= GUIDE_PASS_TICKS) {

@@ -10,7 +10,8 @@
  * the estimate's horizontal sigma (so that the robot itself, not only its estimate, is in
  * the circle), but never less than GUIDE_ACC_MIN of the radius; or, halfway between that
  * and the radius, when the distance has grown for GUIDE_PASS_TICKS steps (the closest
- * approach has passed: going on would only circle the point).
+ * approach has passed: going on would only circle the point), once GUIDE_PASS_MIN_S has gone
+ * by (a robot at rest next to the point bobs closer and away).
  * Line of sight: heading atan2(dy, dx); surge speed CRUISE_SPD, slowed within GUIDE_SLOW_R of
  * the point (v = CRUISE_SPD * d / GUIDE_SLOW_R, at least GUIDE_V_MIN), full while the
  * heading error is within GUIDE_TURN_ERR and falling to 0 at twice it (the robot turns
@@ -23,6 +24,7 @@
 #include <stdint.h>
 
 #define GUIDE_PASS_TICKS 10u
+#define GUIDE_PASS_MIN_S 1.0f /* the passing rule only after this long swimming to the item */
 
 typedef enum {
     GUIDE_GOTO = 0, /* swimming to the item */

@@ -106,32 +106,30 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
         }
         fresh = true;
     }
-    /* Position and velocity over the water: an alpha-beta filter on the W positions (the
-     * robot's own pose at each frame is known here at 50 Hz, better than the camera's motion
-     * compensation from 10 Hz telemetry while the robot turns); a new track starts from the
-     * camera's velocity when it is plausible, a track seen again after a gap at the report. */
+    /* Position and velocity over the water, low-passed per report (OBST_ALPHA): the W
+     * position with the robot's pose at the frame's time, the camera's velocity (its own
+     * motion removed; reports taken while the robot turns fast are left out above); a new
+     * track starts at the report, with the camera's velocity when it is plausible. */
     float ft = fresh ? 0.0f : (float)(uint32_t)(r->time_boot_ms - slot->t_ms) * 0.001f;
-    if (fresh) {
-        float s2 = vw[0] * vw[0] + vw[1] * vw[1];
-        bool plausible = s2 < OBST_V_MAX_MPS * OBST_V_MAX_MPS;
+    bool plausible = vw[0] * vw[0] + vw[1] * vw[1] < OBST_V_MAX_MPS * OBST_V_MAX_MPS;
+    if (fresh || ft >= OBST_GAP_S) {
         for (uint8_t k = 0; k < 3u; k++) {
             slot->p[k] = pw[k];
-            slot->v[k] = plausible && k < 2u ? vw[k] : 0.0f;
+            if (fresh) {
+                slot->v[k] = plausible && k < 2u ? vw[k] : 0.0f;
+            }
         }
-    } else if (ft > 0.005f && ft < OBST_GAP_S) {
-        float inv = 1.0f / ft;
-        for (uint8_t k = 0; k < 2u; k++) {
-            float pred = slot->p[k] + slot->v[k] * ft;
-            float e = pw[k] - pred;
-            slot->p[k] = pred + OBST_ALPHA * e;
-            slot->v[k] += OBST_BETA * inv * e;
-        }
-        slot->p[2] += OBST_ALPHA * (pw[2] - slot->p[2]);
-        slot->v[2] = 0.0f;
     } else {
         for (uint8_t k = 0; k < 3u; k++) {
-            slot->p[k] = pw[k];
+            float pred = slot->p[k] + slot->v[k] * ft;
+            slot->p[k] = pred + OBST_ALPHA * (pw[k] - pred);
         }
+        if (plausible) {
+            for (uint8_t k = 0; k < 2u; k++) {
+                slot->v[k] += OBST_ALPHA * (vw[k] - slot->v[k]);
+            }
+        }
+        slot->v[2] = 0.0f;
     }
     slot->radius_m = r->radius;
     slot->half_height_m = r->half_height;

@@ -6,9 +6,9 @@
  * when nothing (no HEARTBEAT, no report) came for OBST_SILENT_MS.
  *
  * A new camera track where an entry went quiet (the camera lost it, or it left the view and
- * came back) takes that entry over (OBST_ASSOC_M). Position and velocity over the water come
- * from an alpha-beta filter of the entry's W positions (OBST_ALPHA, OBST_BETA); a new track
- * starts from the camera's velocity when it is below OBST_V_MAX_MPS. DYNAMIC is set from it.
+ * came back) takes that entry over (OBST_ASSOC_M). Position (predicted with the velocity) and
+ * velocity are low-passed per report (OBST_ALPHA); a camera velocity above OBST_V_MAX_MPS is
+ * not believed. DYNAMIC is set from the filtered velocity.
  * Reports made while the robot turns faster than OBST_TURN_MAX_RPS are left out: the view
  * sweeps, the blobs smear and split, the camera's tracks jump; the table keeps what it had.
  *
@@ -35,8 +35,7 @@
 #define OBST_VIEW_FAR_M 2.50f
 #define OBST_ASSOC_M 0.25f        /* a new track this near a quiet entry is the same obstacle */
 #define OBST_ASSOC_QUIET_MS 150u  /* ... an entry not reported for this long */
-#define OBST_ALPHA 0.3f           /* alpha-beta filter of the W positions, per report */
-#define OBST_BETA 0.01f
+#define OBST_ALPHA 0.3f           /* position and velocity low-pass, per report */
 #define OBST_TURN_MAX_RPS 0.35f  /* reports taken while the robot turns slower than this */
 #define OBST_GAP_S 0.5f           /* a longer gap restarts the position at the report */
 #define OBST_V_MAX_MPS 0.30f      /* a new track's camera velocity above this is not believed */

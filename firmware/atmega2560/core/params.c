@@ -68,8 +68,8 @@ static const SUR_FLASH param_def_t defs[PARAM_COUNT] = {
     [PARAM_AVOID_MODE] = {"AVOID_MODE", 1.0f, 0.0f, 2.0f},
     [PARAM_AVOID_K] = {"AVOID_K", 1.5f, 1.0f, 10.0f},
     [PARAM_AVOID_KSIG] = {"AVOID_KSIG", 2.0f, 0.0f, 5.0f},
-    [PARAM_AVOID_W_MAX] = {"AVOID_W_MAX", 0.5f, 0.05f, 5.0f},
-    [PARAM_AVOID_A_MAX] = {"AVOID_A_MAX", 1.0f, 0.05f, 20.0f},
+    [PARAM_AVOID_W_MAX] = {"AVOID_W_MAX", 0.6f, 0.05f, 5.0f},
+    [PARAM_AVOID_A_MAX] = {"AVOID_A_MAX", 0.6f, 0.05f, 20.0f},
 };
 
 typedef char params_fit_slot[(8u + 4u * PARAM_COUNT <= PARAMS_SLOT_BYTES) ? 1 : -1];

@@ -59,8 +59,8 @@ typedef enum {
     PARAM_AVOID_MODE,   /* 0 none, 1 timing (the paper), 2 immediate */
     PARAM_AVOID_K,      /* timing: start when the time to the zone is AVOID_K * max(tL, tR) */
     PARAM_AVOID_KSIG,   /* the cone is inflated by AVOID_KSIG * the obstacle's velocity sigma */
-    PARAM_AVOID_W_MAX,  /* the robot's turn rate limit, rad/s (measured on the model) */
-    PARAM_AVOID_A_MAX,  /* its angular acceleration, rad/s^2 (measured on the model) */
+    PARAM_AVOID_W_MAX,  /* the turn's rate limit, rad/s: fit to the closed-loop turns (bench.avoidance) */
+    PARAM_AVOID_A_MAX,  /* the turn's angular acceleration, rad/s^2: the same fit */
     PARAM_COUNT
 } param_id_t;
 
