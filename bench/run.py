@@ -13,6 +13,8 @@
   per fault setting), bench.power_loss (500 resets in uploads and in clears), bench.watchdog
   (1500 random hang sites), bench.signing (MAVLink 2 signing: flash, RAM, cycles per
   verified packet and per signed frame on the AVR image)
+- avoidance: bench.avoidance (issue 9: the encounter campaigns on every geometry, pooled, and
+  the paper's scenarios with the camera rendered, beside the paper's figures)
 - campaign: bench.campaign (issue 9: `sur-sim campaign` trials per second per worker with 1 and
   2 workers on a subset of the encounter campaigns, and the full grid's cost at that rate)
 """
@@ -24,7 +26,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bench import abuse, camera, campaign, firmware, link_faults, power_loss, signing, sim_speed, swim, watchdog
+from bench import abuse, avoidance, camera, campaign, firmware, link_faults, power_loss, signing, sim_speed, swim, watchdog
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -56,6 +58,9 @@ def main(argv=None) -> int:
     cres = campaign.run(a.out / "campaign", trials=2 if a.quick else 4)
     print(campaign.summary(cres), flush=True)
     print(f"   (written to {a.out / 'campaign' / 'campaign.json'})\n", flush=True)
+    print("== avoidance", flush=True)
+    avoidance.main(["--out", str(a.out / "avoidance"), "--trials", "3" if a.quick else "12"])
+    print(f"   (written to {a.out / 'avoidance' / 'avoidance.md'})\n", flush=True)
     print("== planners", flush=True)
     cmd = [sys.executable, "-m", "sur", "bench", "planners", "--out", str(a.out / "planners")]
     if a.quick:

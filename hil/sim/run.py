@@ -248,8 +248,10 @@ class _AvoidCycles:
         self.sim = inner if inner is not None and type(inner).__name__ == "AvrSim" else None
         self.spans: list[int] = []      # cycles of each call (an update is done in parts)
         self.updates: list[int] = []    # cycles of each whole update (its calls summed)
+        self.steps: list[int] = []      # cycles of each 50 Hz step (GPIOR0 1 -> 2), interrupts included
         self.next_t = 0.0
         self._open = None
+        self._step_open = None
         self._last_end = None
 
     def poll(self, t: float, force: bool = False) -> None:
@@ -257,7 +259,12 @@ class _AvoidCycles:
             return
         self.next_t = t + 1.0
         for cycle, value in self.sim.markers():
-            if value == 5:
+            if value == 1:
+                self._step_open = cycle
+            elif value == 2 and self._step_open is not None:
+                self.steps.append(cycle - self._step_open)
+                self._step_open = None
+            elif value == 5:
                 self._open = cycle
             elif value == 6 and self._open is not None:
                 d = cycle - self._open
@@ -425,6 +432,9 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         "firmware": {"step_cycles_max": max(steps) if steps else None,
                      "step_cycles_mean": round(float(np.mean(steps)), 1) if steps else None,
                      "status_messages": len(steps), "reset_causes": tele.reset_causes,
+                     "step_cycles_marked_max": max(avoid_cycles.steps) if avoid_cycles.steps else None,
+                     "step_cycles_marked_p99": (int(np.percentile(avoid_cycles.steps, 99))
+                                                if avoid_cycles.steps else None),
                      "avoid_updates": len(avoid_cycles.updates) if avoid_cycles.sim is not None else None,
                      "avoid_call_cycles_max": max(avoid_cycles.spans) if avoid_cycles.spans else None,
                      "avoid_update_cycles_max": max(avoid_cycles.updates) if avoid_cycles.updates else None,

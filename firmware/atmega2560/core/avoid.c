@@ -54,13 +54,17 @@ F_NOINLINE bool avoid_boundary_velocity(float px, float py, float r, float rv, f
                              float *vx, float *vy)
 {
     float p2 = px * px + py * py;
+    float inv_p = p2 > 1e-12f ? 1.0f / sqrtf(p2) : 0.0f;
+    float sg = (float)side;
     if (p2 <= r * r) {
-        return false; /* inside the zone: no boundary (the caller goes straight away from it) */
+        /* inside the zone the cone has opened to a half plane: out sideways on the side asked
+         * for and away from the obstacle, at 45 degrees to both */
+        *vx = s * 0.70710678f * (-sg * py - px) * inv_p;
+        *vy = s * 0.70710678f * (sg * px - py) * inv_p;
+        return true;
     }
-    float inv_p = 1.0f / sqrtf(p2);
     float ca = sqrtf(p2 - r * r) * inv_p, sa = r * inv_p; /* cos, sin of the half angle */
     float ux = px * inv_p, uy = py * inv_p;
-    float sg = (float)side;
     /* boundary direction b: p's direction turned by side * a; its outward normal n: b turned
      * by side * 90 degrees */
     float bx = ux * ca - sg * uy * sa, by = sg * ux * sa + uy * ca;

@@ -141,8 +141,9 @@ bool avoid_conflict(float px, float py, float vx, float vy, float r, float rv);
 float avoid_time_to_zone(float px, float py, float vx, float vy, float r);
 
 /* The robot velocity of speed s whose relative velocity lies on the side's boundary of the
- * cone (p, r) inflated by rv, against an obstacle moving at (ox, oy). False when the speed
- * cannot get there (the obstacle is too fast on that side) or inside the zone (no cone). */
+ * cone (p, r) inflated by rv, against an obstacle moving at (ox, oy); inside the zone, out
+ * sideways and away at 45 degrees. False when the speed cannot get there (the obstacle is
+ * too fast on that side). */
 bool avoid_boundary_velocity(float px, float py, float r, float rv, float ox, float oy, float s, int8_t side,
                              float *vx, float *vy);
 

@@ -49,6 +49,7 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
     }
     if (f_abs(n->rate[2]) > OBST_TURN_MAX_RPS) {
         t->turning++; /* the camera's view sweeps: its blobs smear and split, its tracks jump */
+        t->turning_ms = now_ms;
         return;
     }
     float dt = (float)age * 0.001f;
@@ -168,8 +169,8 @@ void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms)
             o->used = false;
             continue;
         }
-        if (age <= OBST_EXPIRE_MS && !o->lost) {
-            continue;
+        if ((age <= OBST_EXPIRE_MS && !o->lost) || (uint32_t)(now_ms - t->turning_ms) <= OBST_EXPIRE_MS) {
+            continue; /* fresh, or its reports were left out while the robot turned */
         }
         float dt = (float)age * 0.001f;
         const float p[3] = {o->p[0] + o->v[0] * dt, o->p[1] + o->v[1] * dt, o->p[2]};

@@ -56,6 +56,7 @@ typedef struct {
     bool seen;                 /* the camera has talked since boot */
     uint16_t reports, dropped; /* reports taken, and dropped (too old, table full) */
     uint16_t turning;          /* reports left out while the robot turned fast */
+    uint32_t turning_ms;       /* ... the last one: until OBST_EXPIRE_MS after it nothing in view expires */
 } obst_table_t;
 
 void obst_init(obst_table_t *t);
