@@ -118,7 +118,7 @@ def main(argv=None) -> int:
     ap.add_argument("--trials", type=int, default=12)
     ap.add_argument("--sigmas", default="0.02")
     ap.add_argument("--speeds", default="0.10")
-    ap.add_argument("--methods", default="timing k=1.5,immediate,none")
+    ap.add_argument("--methods", default="timing k=2.5,immediate,none")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-paper", action="store_true")
     ap.add_argument("--no-campaign", action="store_true")

@@ -9,7 +9,7 @@ per cell, its no-obstacle baseline) is written under --out as a campaign file an
 `run_campaign` on a LocalCluster of N workers (processes, one thread each); the throughput is
 the runs (trials + baseline runs) over the wall time from the first submission to the last
 row (the cluster's start is not counted), per worker. The full grid (every geometry x 3 speeds
-x 3 sigmas x 5 methods x 300 trials, + 300 baseline runs per geometry) is then priced at the
+x 3 sigmas x 6 methods x 300 trials, + 300 baseline runs per geometry) is then priced at the
 measured 2-worker rate.
 """
 

@@ -78,10 +78,10 @@ BASE = f'base = "{CAMPAIGNS / "head_on.toml"}"\n'
 
 def test_variants_are_an_axis_not_a_product(tmp_path):
     camp = load_campaign(CAMPAIGNS / "cross90_left.campaign.toml")
-    # 3 sigmas x 5 methods x 3 speeds, not 3 x (3 x 3) x 3
-    assert len(camp.cells) == 45 and camp.trials == 300 and camp.method_axis == "variant"
+    # 3 sigmas x 6 methods x 3 speeds, not 3 x (4 x 3) x 3
+    assert len(camp.cells) == 54 and camp.trials == 300 and camp.method_axis == "variant"
     names = sorted({c.coords["variant"] for c in camp.cells})
-    assert names == ["immediate", "none", "timing k=1.2", "timing k=1.5", "timing k=2.0"]
+    assert names == ["immediate", "none", "timing k=1.2", "timing k=1.5", "timing k=2.0", "timing k=2.5"]
     assert sorted({c.avoid for c in camp.cells}) == ["immediate", "none", "timing"]
     c0 = camp.cells[0]
     assert c0.coords == {"sensors.camera.velocity_sigma_mps": "0.0", "variant": "timing k=1.2", "speed": "0.05"}
@@ -275,9 +275,9 @@ def test_bench_campaign_smoke_on_a_local_cluster(tmp_path):
     assert r["runs"] == 1 and r["results"] == {"timeout": 1}        # 18 s: it hits the sphere, not done
     assert 0 < r["runs_per_s_per_worker"] == r["runs_per_s"]
     assert r["sim_s_per_trial"] == 18.0 and 0 < r["cpu_s_per_run"] < 60
-    # 11 moving geometries x 3 speeds x 3 sigmas x 5 methods + 2 static x 3 sigmas x 5 methods
-    assert res["full_grid"]["cells"] == 11 * 45 + 2 * 15 == 525
-    assert res["full_grid"]["runs"] == 525 * 300 + 13 * 300
+    # 11 moving geometries x 3 speeds x 3 sigmas x 6 methods + 2 static x 3 sigmas x 6 methods
+    assert res["full_grid"]["cells"] == 11 * 54 + 2 * 18 == 630
+    assert res["full_grid"]["runs"] == 630 * 300 + 13 * 300
     rows = read_rows(tmp_path / "w1" / "static.campaign" / "trials.csv")
     assert len(rows) == 1 and float(rows[0]["min_clearance_m"]) < 0 and rows[0]["collisions"] == "1"
     assert rows[0]["sim.duration_s"] == "18.0"

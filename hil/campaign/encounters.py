@@ -24,8 +24,8 @@ on the track, head-on and static 0.20 m deeper than the robot ("offset depth": s
 R_B + R_O = 0.395 m, so still a collision), and an obstacle that turns: it crosses from the
 left and turns onto the track 0.6 m ahead of the meeting point (less at low speed), coming
 head-on. Speeds 0.05 / 0.10 / 0.15 m/s (axis ``speed``), velocity noise 0 / 0.02 / 0.05 m/s
-(grid ``sensors.camera.velocity_sigma_mps``), and the 5 methods (``[[variant]]``): timing with
-k = 1.2, 1.5, 2.0, immediate, none. Every variant sets AVOID_K (immediate and none the
+(grid ``sensors.camera.velocity_sigma_mps``), and the 6 methods (``[[variant]]``): timing with
+k = 1.2, 1.5, 2.0 (the issue's) and 2.5 (the firmware's default), immediate, none. Every variant sets AVOID_K (immediate and none the
 firmware's default 1.5, unused there) so that the host's setup, and so the timing of the
 encounter, is the same for every method.
 
@@ -56,8 +56,9 @@ SIGMAS = (0.0, 0.02, 0.05)
 DEEP_M = 0.20
 TURN_AHEAD_M = 0.6
 DEFAULT_K = 1.5
+# the issue's k = 1.2, 1.5, 2.0, and the firmware's default 2.5 (docs/avoidance.md)
 METHODS = [("timing k=1.2", "timing", 1.2), ("timing k=1.5", "timing", 1.5), ("timing k=2.0", "timing", 2.0),
-           ("immediate", "immediate", DEFAULT_K), ("none", "none", DEFAULT_K)]
+           ("timing k=2.5", "timing", 2.5), ("immediate", "immediate", DEFAULT_K), ("none", "none", DEFAULT_K)]
 
 BASE_HEAD = f"""[sim]
 duration_s = {DURATION_S!r}        # the run ends 10 s after the mission completes
