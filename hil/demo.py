@@ -27,6 +27,7 @@ import time
 import tomllib
 from pathlib import Path
 
+from hil.campaign.spec import toml_text
 from sur import wpl
 
 REPO = Path(__file__).resolve().parent.parent
@@ -48,15 +49,6 @@ def run(cmd: list[str], what: str, timeout: float = 120.0) -> subprocess.Complet
     if r.returncode != 0:
         raise SystemExit(f"demo: {what} failed (exit {r.returncode}):\n{r.stderr.strip()}")
     return r
-
-
-def _toml(v) -> str:
-    """A scenario value as TOML (numbers, strings and lists of them)."""
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml(x) for x in v) + "]"
-    return repr(v)
 
 
 def main(argv=None) -> int:
@@ -138,7 +130,7 @@ def main(argv=None) -> int:
     text = ('[sim]\nduration_s = 300.0\nseed = 1\nbackend = "avr"\ncamera = "render"\navoid = "timing"\n\n'
             f'[robot]\nparams = {{ {params} }}\n\n[mission]\nwaypoints = "{mission.name}"\n')
     for o in paper["obstacle"]:
-        text += "\n[[obstacle]]\n" + "".join(f"{k} = {_toml(v)}\n" for k, v in o.items())
+        text += "\n[[obstacle]]\n" + "".join(f"{k} = {toml_text(v)}\n" for k, v in o.items())
     scen.write_text(text)
     swim_out = out / "swim"
     sw = run([py, "-m", "hil.cli", "run", str(scen), "--out", str(swim_out)], "sur-sim run", timeout=1800.0)

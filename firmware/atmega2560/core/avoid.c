@@ -9,47 +9,6 @@
 
 /* ------------------------------------------------------------------ pure geometry */
 
-F_NOINLINE bool avoid_conflict(float px, float py, float vx, float vy, float r, float rv)
-{
-    float pv = px * vx + py * vy;
-    float p2 = px * px + py * py, r2 = r * r;
-    if (p2 <= r2) {
-        return pv > 0.0f; /* inside the zone: a conflict while closing */
-    }
-    float v2 = vx * vx + vy * vy, h2 = p2 - r2;
-    if (pv > 0.0f && pv * pv > v2 * h2) {
-        return true;
-    }
-    if (rv <= 0.0f) {
-        return false;
-    }
-    /* Distance from v to the nominal cone (apex 0, axis p, sin a = r / P) against rv: with
-     * c' = v.p, s' = |v x p|, q = sqrt(P^2 - r^2) the boundary direction is (q, r) / P in the
-     * (along, across) plane; the distance is (s' q - c' r) / P^2 where v projects onto the
-     * boundary ray, else |v|. */
-    float cr = f_abs(px * vy - py * vx), q = sqrtf(h2);
-    if (pv * q + cr * r >= 0.0f) {
-        return cr * q - pv * r <= rv * p2;
-    }
-    return v2 <= rv * rv;
-}
-
-F_NOINLINE float avoid_time_to_zone(float px, float py, float vx, float vy, float r)
-{
-    float pv = px * vx + py * vy;
-    float p2 = px * px + py * py, h2 = p2 - r * r;
-    float v2 = vx * vx + vy * vy;
-    if (h2 <= 0.0f) {
-        return 0.0f;
-    }
-    if (pv <= 0.0f || v2 <= 1e-12f) {
-        return F_INF;
-    }
-    float disc = pv * pv - v2 * h2;
-    float root = disc > 0.0f ? sqrtf(disc) : 0.0f;
-    return (pv - root) / v2;
-}
-
 F_NOINLINE bool avoid_boundary_velocity(float px, float py, float r, float rv, float ox, float oy, float s, int8_t side,
                              float *vx, float *vy)
 {
@@ -106,10 +65,8 @@ F_NOINLINE float avoid_turn_time(float dpsi, float w0, float w_max, float a_max)
 
 /* ------------------------------------------------------------------ the update */
 
-
-
-/* The conflict test of avoid_conflict on prepared geometry (no square root), and, when it
- * is one, the time to the zone (one square root, one division); F_INF when none. */
+/* The conflict test on prepared geometry (no square root), and, when it is one, the time to
+ * the zone (one square root, one division); F_INF when none. */
 F_NOINLINE static float conflict_time(const avoid_geo_t *g, float vx, float vy)
 {
     float rx = vx - g->ox, ry = vy - g->oy;
@@ -137,6 +94,29 @@ F_NOINLINE static float conflict_time(const avoid_geo_t *g, float vx, float vy)
         return 0.0f; /* inflated only, and not closing: the zone is as near as it gets now */
     }
     return (pv - (disc > 0.0f ? sqrtf(disc) : 0.0f)) / v2;
+}
+
+/* The geometry of one obstacle for conflict_time. */
+static void prepare(avoid_geo_t *g)
+{
+    g->p2 = g->px * g->px + g->py * g->py;
+    g->h2 = g->p2 - g->r * g->r;
+    g->q = g->h2 > 0.0f ? sqrtf(g->h2) : 0.0f;
+    g->in_way = true;
+}
+
+bool avoid_conflict(float px, float py, float vx, float vy, float r, float rv)
+{
+    avoid_geo_t g = {.px = px, .py = py, .r = r, .rv = rv};
+    prepare(&g);
+    return conflict_time(&g, vx, vy) < F_INF;
+}
+
+float avoid_time_to_zone(float px, float py, float vx, float vy, float r)
+{
+    avoid_geo_t g = {.px = px, .py = py, .r = r};
+    prepare(&g);
+    return conflict_time(&g, vx, vy);
 }
 
 /* The worst (shortest) time to a zone of velocity (vx, vy) over the obstacles in the way,
@@ -239,10 +219,8 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
         }
         avoid_geo_t *gi = &g[i];
         *gi = (avoid_geo_t){.px = ox - r->x, .py = oy - r->y, .ox = o->v[0], .oy = o->v[1],
-                      .r = zr + o->sigma_pos_m + o->sigma_vel_mps * age, .rv = c->k_sigma * o->sigma_vel_mps, .in_way = true};
-        gi->p2 = gi->px * gi->px + gi->py * gi->py;
-        gi->h2 = gi->p2 - gi->r * gi->r;
-        gi->q = gi->h2 > 0.0f ? sqrtf(gi->h2) : 0.0f;
+                      .r = zr + o->sigma_pos_m + o->sigma_vel_mps * age, .rv = c->k_sigma * o->sigma_vel_mps};
+        prepare(gi);
         if (gi->p2 < near_p2) {
             near_p2 = gi->p2;
             near_r = o->radius_m;

@@ -136,8 +136,8 @@ void avoid_init(avoid_t *a);
  * minus obstacle), zone radius r, velocity inflation rv. */
 bool avoid_conflict(float px, float py, float vx, float vy, float r, float rv);
 
-/* Time until |p - v t| = r along the relative velocity (the time of closest approach when
- * the nominal ray misses: only the inflation made it a conflict); 0 inside the zone. */
+/* Time until |p - v t| = r along the relative velocity when the ray enters the zone (0
+ * inside it while closing), F_INF when it misses: the update's own test (conflict_time). */
 float avoid_time_to_zone(float px, float py, float vx, float vy, float r);
 
 /* The robot velocity of speed s whose relative velocity lies on the side's boundary of the

@@ -42,8 +42,6 @@ void ctl_configure(ctl_t *c, const params_t *p)
                                  .x_min = par(p, PARAM_WV_X_MIN), .x_max = par(p, PARAM_WV_X_MAX),
                                  .y_min = par(p, PARAM_WV_Y_MIN), .y_max = par(p, PARAM_WV_Y_MAX),
                                  .z_min = par(p, PARAM_WV_Z_MIN), .z_max = par(p, PARAM_WV_Z_MAX)};
-    c->avoid_slow_r = par(p, PARAM_GUIDE_SLOW_R);
-    c->avoid_v_min = par(p, PARAM_GUIDE_V_MIN);
 }
 
 void ctl_init(ctl_t *c, const params_t *p, uint32_t now_ms)
@@ -122,13 +120,6 @@ static int sat_of(const mix_t *m, uint8_t axis)
     return (m->sat_pos >> axis) & 1u ? 1 : ((m->sat_neg >> axis) & 1u ? -1 : 0);
 }
 
-/* The guidance's speed law on a heading error: full within GUIDE_TURN, none beyond twice it. */
-static float turn_factor(float err, float turn_err)
-{
-    float ae = f_abs(err);
-    return ae <= turn_err ? 1.0f : (ae >= 2.0f * turn_err ? 0.0f : 2.0f - ae / turn_err);
-}
-
 /* Every 4th step (12.5 Hz) asks for an avoidance update, which app_poll runs between steps
  * (ctl_avoid); each step applies its present commands while it manoeuvres. */
 static void avoid_apply(ctl_t *c, const params_t *p)
@@ -145,7 +136,7 @@ static void avoid_apply(ctl_t *c, const params_t *p)
         g->depth_sp = c->avoid.depth_cmd;
         /* the guidance's speed law, but never below half speed: a robot that stops to turn
          * lets an obstacle that comes at it close in */
-        float k = turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
+        float k = guide_turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
         g->surge_sp = par(p, PARAM_CRUISE_SPD) * (k > 0.5f ? k : 0.5f);
     }
 }
@@ -187,16 +178,9 @@ uint8_t ctl_avoid(ctl_t *c, const obst_table_t *obst, uint32_t now_ms)
     float dx = g->item.x - c->nav.x, dy = g->item.y - c->nav.y;
     float dh = sqrtf(dx * dx + dy * dy);
     float inv = dh > 1e-3f ? 1.0f / dh : 0.0f;
-    float v = c->avoid_cfg.speed_mps, slow = c->avoid_slow_r;
-    if (dh < slow) {
-        v = v * dh / slow; /* the guidance's slow-down (guide.h) */
-        if (v < c->avoid_v_min) {
-            v = c->avoid_v_min;
-        }
-    }
     avoid_robot_t r = {.x = c->nav.x, .y = c->nav.y, .z = c->nav.z, .yaw = c->nav.yaw,
                        .yaw_rate = c->nav.rate[2], .des_x = dx * inv, .des_y = dy * inv, .des_yaw = g->los_yaw,
-                       .des_speed = inv > 0.0f ? v : 0.0f};
+                       .des_speed = inv > 0.0f ? g->los_speed : 0.0f};
     avoid_begin(&c->avoid, &c->avoid_cfg, obst, &r, g->item.x, g->item.y, g->item.z, now_ms, dt);
     c->avoid.w.depth_des = g->item.z;
     return c->avoid.w.stage == AVOID_STAGE_IDLE ? avoid_done(c) : CTL_EV_NONE;

@@ -43,7 +43,6 @@ typedef struct {
     uint8_t avoid_div;         /* steps since the last avoidance request, mod 4 */
     bool avoid_due;            /* a step asked for an avoidance update */
     uint32_t avoid_ms;         /* the time of the last one */
-    float avoid_slow_r, avoid_v_min; /* GUIDE_SLOW_R, GUIDE_V_MIN */
     uint8_t avoid_last_state;  /* for CTL_EV_AVOID: the state changed */
     uint16_t skipped_seq;      /* the item skipped (occupied by a static obstacle) */
     uint8_t skipped_by;        /* ... by this obstacle id */

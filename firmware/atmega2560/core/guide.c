@@ -23,6 +23,12 @@ void guide_start(guide_t *g, const guide_item_t *item, float yaw_now)
     g->receding = 0;
 }
 
+float guide_turn_factor(float err, float turn_err)
+{
+    float ae = f_abs(err);
+    return ae <= turn_err ? 1.0f : (ae >= 2.0f * turn_err ? 0.0f : 2.0f - ae / turn_err);
+}
+
 bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, float yaw, float dt_s, bool *finished)
 {
     *finished = false;
@@ -66,9 +72,8 @@ bool guide_update(guide_t *g, const guide_cfg_t *c, float x, float y, float z, f
         }
         /* Turn first, then swim: full speed within GUIDE_TURN_ERR, none beyond twice it.
          * A turn at speed carries the robot sideways, which dead reckoning cannot see. */
-        float ae = f_abs(err);
-        float k = ae <= c->turn_err_rad ? 1.0f : (ae >= 2.0f * c->turn_err_rad ? 0.0f : 2.0f - ae / c->turn_err_rad);
-        g->surge_sp = v * k;
+        g->los_speed = v;
+        g->surge_sp = v * guide_turn_factor(err, c->turn_err_rad);
         g->yaw_rate_ff = 0.0f;
         return false;
     }

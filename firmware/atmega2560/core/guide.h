@@ -55,10 +55,15 @@ typedef struct {
     /* setpoints */
     float yaw_sp, surge_sp, depth_sp, yaw_rate_ff;
     float los_yaw;       /* the line of sight's heading (what the avoidance calls desired) */
+    float los_speed;     /* ... and the speed on it before the turn-first factor */
     float dist_m;        /* 3D distance to the item */
     float best_m;        /* the closest the estimate came to it */
     uint8_t receding;    /* steps the distance has grown inside the radius */
 } guide_t;
+
+/* The turn-first factor of the speed for a heading error: 1 within turn_err, 0 beyond twice
+ * it, linear between. */
+float guide_turn_factor(float err, float turn_err);
 
 /* Begins swimming to item (phase GOTO). */
 void guide_start(guide_t *g, const guide_item_t *item, float yaw_now);
