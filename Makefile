@@ -140,11 +140,14 @@ bench: setup firmware native avrsim planner
 	$(PY) -m bench.run --out $(BUILD)/bench
 
 # Coverage-guided fuzzing of the native core (libFuzzer + ASan + UBSan, clang): each harness
-# in tests/fuzz/ for FUZZ_S seconds; report in build/fuzz/report.txt.
+# in tests/fuzz/ for FUZZ_S seconds (or until FUZZ_RUNS executions, FUZZ_S the cap), FUZZ_JOBS
+# at once; report in build/fuzz/report.txt. The 10^7 run: make fuzz FUZZ_RUNS=10000000 FUZZ_S=14400 FUZZ_JOBS=2
 FUZZ_S ?= 60
+FUZZ_RUNS ?= 0
+FUZZ_JOBS ?= 1
 .PHONY: fuzz
 fuzz: setup mavlink native
-	$(PY) -m hil.fuzz_campaign --seconds $(FUZZ_S) --out $(BUILD)/fuzz
+	$(PY) -m hil.fuzz_campaign --seconds $(FUZZ_S) --runs $(FUZZ_RUNS) --parallel $(FUZZ_JOBS) --out $(BUILD)/fuzz
 
 .PHONY: flash
 flash: firmware

@@ -24,10 +24,18 @@ FUZZ_SRC = ROOT / "tests" / "fuzz"
 OUT = ROOT / "build" / "fuzz"
 BIN = OUT / "bin"
 
-#: harness name -> the UART it feeds. The MS5837 (TWI) harness waits for the TWI HAL.
-HARNESSES = {"host": 0, "camera": 1, "imu": 2}
+#: harness name -> the UART it feeds (None: the MS5837's TWI answers, fuzz_ms5837.c)
+HARNESSES = {"host": 0, "camera": 1, "imu": 2, "ms5837": None}
 CLANGS = ("clang-14", "clang")
-SAN = ["-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer"]
+_SAN = ["-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer"]
+# No trace-cmp: it cost 60 % of the run time in the core's many small comparisons, and the
+# magic values it would find (CRCs, lengths, message ids) the FRAMED mode supplies; the
+# memcmp/strncmp hooks (parameter names) stay.
+_COV = ["-fsanitize=fuzzer-no-link", "-fno-sanitize-coverage=trace-cmp"]
+SAN_CORE = [*_COV, *_SAN]  #: the core and the harness: coverage + sanitizers
+SAN_PORT = _SAN            #: the simulated port and parts: sanitizers only
+SAN_LINK = ["-fsanitize=fuzzer", "-fno-sanitize-coverage=trace-cmp", *_SAN]
+OPT = ["-O2", "-g"]
 
 
 class FuzzBuildError(RuntimeError):
@@ -67,12 +75,29 @@ def build(name: str, force: bool = False) -> Path:
     BIN.mkdir(parents=True, exist_ok=True)
     incs = [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}", f"-I{native_build.PARTS}",
             "-isystem", str(GEN / "c"), "-isystem", str(GEN / "c" / "sur")]
-    srcs = [str(p) for p in native_build.sources()] + [str(FUZZ_SRC / f"fuzz_{name}.c")]
-    cmd = [clang(), *strict_flags(), "-O1", "-g", *SAN, *incs, *srcs, "-o", str(out), "-lm"]
+    objdir = OUT / "obj" / name
+    objdir.mkdir(parents=True, exist_ok=True)
+    objs = []
+    for src in native_build.sources() + [FUZZ_SRC / f"fuzz_{name}.c"]:
+        # Coverage feedback from the code under test only: the simulated port and parts
+        # (the event loop runs on every byte and tick) get the sanitizers but no coverage
+        # instrumentation, which made up more than half of the run time.
+        san = SAN_PORT if _is_port(src) else SAN_CORE
+        obj = objdir / f"{src.stem}.o"
+        cmd = [clang(), *strict_flags(), *OPT, *san, *incs, "-c", str(src), "-o", str(obj)]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise FuzzBuildError(f"building {obj.name} failed:\n{' '.join(cmd)}\n{res.stderr}")
+        objs.append(str(obj))
+    cmd = [clang(), *SAN_LINK, *objs, "-o", str(out), "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
-        raise FuzzBuildError(f"building {out.name} failed:\n{' '.join(cmd)}\n{res.stderr}")
+        raise FuzzBuildError(f"linking {out.name} failed:\n{' '.join(cmd)}\n{res.stderr}")
     return out
+
+
+def _is_port(src: Path) -> bool:
+    return src.parent == FW / "port" / "native" or src.parent == native_build.PARTS
 
 
 def main(argv=None) -> int:

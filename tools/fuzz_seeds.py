@@ -6,10 +6,13 @@ host:   what a SimGcs sends in an upload of 10 items, a download, a parameter se
         (PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_SET), arm/disarm/start/reboot
         COMMAND_LONGs, MISSION_SET_CURRENT and a clear, against the native build; each as a
         RAW and a FRAMED input (hil.fuzz_replay); and a signing session (SETUP_SIGNING, signed
-        writes, a replay, unsigned and wrongly signed writes, the key's removal) as RAW only
-        (FRAMED frames carry no signature).
+        writes, a replay, unsigned and wrongly signed writes, the key's removal): RAW, and
+        FRAMED (the harness signs again with the key the SETUP_SIGNING record gave).
 camera: SUR_OBSTACLE frames as the OpenMV camera sends them.
 imu:    JY901 0x55 packets (acceleration, rates, angles) as the IMU streams them.
+ms5837: TWI scripts (tests/fuzz/fuzz_ms5837.c) of the sensor's power-on sequence with the
+        datasheet's PROM and conversions (SENSORS.md's worked example), a PROM with a wrong
+        CRC-4, a conversion read too early (0) and a sensor that stops answering.
 """
 
 from __future__ import annotations
@@ -141,14 +144,60 @@ def jy901_packets(n: int = 30, seed: int = 6) -> list[tuple[float, bytes]]:
     return sends
 
 
+#: the datasheet's PROM (hil/parts/ms5837_slave.c, CRC-4 in word 0) and raw conversions
+DATASHEET_PROM = (0x0C << 5, 34982, 36352, 20328, 22354, 26646, 26146)
+DATASHEET_D1, DATASHEET_D2 = 4958179, 6815414
+
+
+def _crc4(words) -> int:
+    n = list(words[:7]) + [0]
+    n[0] &= 0x0FFF
+    rem = 0
+    for i in range(16):
+        rem ^= (n[i >> 1] & 0xFF) if i & 1 else (n[i >> 1] >> 8)
+        for _ in range(8):
+            rem = (((rem << 1) ^ 0x3000) if rem & 0x8000 else (rem << 1)) & 0xFFFF
+    return (rem >> 12) & 0xF
+
+
+MS5837_SAMPLES = 12
+
+
+def ms5837_sample(k: int, d1: int = DATASHEET_D1, d2: int = DATASHEET_D2) -> tuple[int, int]:
+    """The raw D1, D2 of a script's conversion k (moving a little, so each is new)."""
+    return (d1 + 37 * k if d1 else 0), d2 - 11 * k
+
+
+def ms5837_scripts() -> list[bytes]:
+    """TWI scripts: [ack][read bytes] per transaction, in the driver's order."""
+    prom = list(DATASHEET_PROM)
+    prom[0] |= _crc4(prom) << 12
+
+    def session(prom_words, d1=DATASHEET_D1, d2=DATASHEET_D2, samples=MS5837_SAMPLES) -> bytearray:
+        out = bytearray([0])  # reset
+        for w in prom_words:
+            out += bytes([0, w >> 8, w & 0xFF])
+        for k in range(samples):
+            a, b = ms5837_sample(k, d1, d2)
+            out += bytes([0]) + bytes([0]) + a.to_bytes(3, "big")  # convert D1, read it
+            out += bytes([0]) + bytes([0]) + b.to_bytes(3, "big")  # convert D2, read it
+        return out
+
+    good = session(prom)
+    bad_crc = session([prom[0] ^ 0x1000] + prom[1:], samples=2)
+    early = session(prom, d1=0, samples=3)
+    gone = session(prom, samples=3) + bytes([1, 1, 1])
+    return [bytes(good), bytes(bad_crc), bytes(early), bytes(gone)]
+
+
 def corpora() -> dict[str, list[bytes]]:
     host = host_sessions()
     cam, imu = camera_frames(), jy901_packets()
     return {
-        "host": [enc(s) for k, s in host.items() for enc in (encode_raw, encode_framed)
-                 if enc is encode_raw or k != "signing"],
+        "host": [enc(s) for s in host.values() for enc in (encode_raw, encode_framed)],
         "camera": [encode_raw(cam), encode_framed(cam)],
         "imu": [encode_raw(imu)],
+        "ms5837": ms5837_scripts(),
     }
 
 

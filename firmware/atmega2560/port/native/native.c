@@ -57,6 +57,9 @@ static struct {
     uint64_t due_ns; /* 0: none in flight */
 } twi;
 static uint32_t millis_offset; /* harness: where hal_millis starts after a boot */
+static int tx_wake_every = 1;  /* harness: a byte leaving a tx ring wakes the loop */
+static const uint8_t *twi_script; /* harness: TWI answers from here instead of the model */
+static size_t twi_script_n;
 /* The watchdog as the AVR port arms it (64 ms, interrupt-and-reset: a hang resets after two
  * time-outs): the loop feeds it on every pass; a hung loop (native_hang) does not. */
 #define WDT_RESET_NS 128000000ull
@@ -125,6 +128,9 @@ void native_power_on(int erase)
     }
     ms5837_slave_init_datasheet(&baro);
     key_jumper = 0; /* a new robot: no jumper */
+    tx_wake_every = 1;
+    twi_script = NULL;
+    twi_script_n = 0;
     resets = 0;
     now_ns = 0;
     boot(1u, 1);
@@ -283,8 +289,31 @@ uint8_t hal_twi_poll(uint8_t *rx)
 }
 
 /* The transaction on the wire, against the slave, at its completion time. */
+static void twi_complete_script(void)
+{
+    bool ok = twi_script_n > 0 && (twi_script[0] & 1u) == 0;
+    if (twi_script_n) {
+        twi_script++;
+        twi_script_n--;
+    }
+    for (uint8_t i = 0; ok && i < twi.nrx; i++) {
+        if (!twi_script_n) {
+            ok = false;
+            break;
+        }
+        twi.rx[i] = *twi_script++;
+        twi_script_n--;
+    }
+    twi.result = ok ? HAL_TWI_DONE : HAL_TWI_NACK;
+    twi.due_ns = 0;
+}
+
 static void twi_complete(void)
 {
+    if (twi_script) {
+        twi_complete_script();
+        return;
+    }
     uint64_t t_us = now_ns / 1000u;
     bool ok = true;
     if (twi.ntx) {
@@ -378,7 +407,7 @@ void native_run_us(uint32_t us)
                     fifo_put(&u->wire_out, c);
                 }
                 u->tx_due_ns = 0;
-                wake = 1;
+                wake |= tx_wake_every || fifo_used(&u->tx) == 0;
             }
         }
         if (ee_due_ns && ee_due_ns <= now_ns) {
@@ -529,6 +558,22 @@ void native_wire_baud(uint8_t uart, uint32_t baud)
     if (uart < HAL_UART_COUNT) {
         uarts[uart].wire_baud = baud;
     }
+}
+
+void native_tx_wake(int every_byte)
+{
+    tx_wake_every = every_byte != 0;
+}
+
+void native_twi_script(const uint8_t *script, size_t n)
+{
+    twi_script = n ? script : NULL;
+    twi_script_n = n;
+}
+
+size_t native_twi_script_left(void)
+{
+    return twi_script ? twi_script_n : 0;
 }
 
 void native_eeprom_cut(int32_t after_bytes, int mode)

@@ -83,4 +83,16 @@ void native_eeprom_cut(int32_t after_bytes, int mode);
  * next reset. Kept across resets; native_power_on takes it off. */
 void native_key_jumper(int fitted);
 
+/* Harness (the fuzzers): whether a byte leaving a transmit ring wakes the main loop (1, the
+ * default: the loop sees room as the AVR's busy loop would) or only the ring running empty
+ * (0: far fewer passes; frames are queued later, the wire's bytes are the same). */
+void native_tx_wake(int every_byte);
+
+/* Harness (the MS5837 fuzzer): the TWI bus answers from a script instead of the MS5837 model.
+ * Per transaction one byte: bit 0 set, the address is not acknowledged (NACK); otherwise the
+ * bytes read come next from the script. An exhausted script NACKs everything; n = 0 (or
+ * native_power_on) goes back to the model. The script is the caller's until then. */
+void native_twi_script(const uint8_t *script, size_t n);
+size_t native_twi_script_left(void); /* bytes of the script not used yet */
+
 #endif /* SUR_NATIVE_H */
