@@ -135,8 +135,9 @@ def run(seconds: float, out: Path, harnesses=None, runs: int = 0, parallel: int 
         progress=_print_progress) -> list[HarnessResult]:
     out.mkdir(parents=True, exist_ok=True)
     names = list(harnesses or fuzz_build.HARNESSES)
-    for h in names:  # build first, one at a time (clang on 2 cores)
-        fuzz_build.build(h)
+    for h in names:  # build and seed first, one at a time (the seeds run the native build,
+        fuzz_build.build(h)  # one robot per process)
+        _seed(out / "corpus" / h, h)
     lock = threading.Lock()
 
     def one(h: str) -> HarnessResult:
