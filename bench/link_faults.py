@@ -21,13 +21,18 @@ from hil.backends.native import NativeSim
 
 REPO = Path(__file__).resolve().parent.parent
 LOSSY = Faults(drop=0.01, flip=0.001)
-TUNED = dict(timeout_s=0.3, retries=15)
+# The CLI's `--timeout 0.3 --retries 15`, and the robot's retry budget for a lossy link
+# (parameters MIS_RETRIES 15, MIS_TIMEOUT 4.5 s; the defaults are mavlink.io's 5 and 1.5 s),
+# as tests/test_link_faults.py sets them.
+TUNED = dict(timeout_s=0.3, retries=15, robot_params={"MIS_RETRIES": 15, "MIS_TIMEOUT": 4.5})
+CLI_ONLY = dict(timeout_s=0.3, retries=15)
 SETTINGS = {
     "clean": (None, None, {}),
-    "1% loss + 0.1% flips, both ways, spec timing (1.5 s x 6)": (LOSSY, LOSSY, {}),
-    "1% loss + 0.1% flips, both ways, --timeout 0.3 --retries 15": (LOSSY, LOSSY, TUNED),
-    "1% loss + 0.1% flips, robot->host only, --timeout 0.3 --retries 15": (None, LOSSY, TUNED),
-    "1% loss + 0.1% flips, host->robot only, --timeout 0.3 --retries 15": (LOSSY, None, TUNED),
+    "1% loss + 0.1% flips, both ways, spec timing (1.5 s x 6), robot defaults": (LOSSY, LOSSY, {}),
+    "1% loss + 0.1% flips, both ways, --timeout 0.3 --retries 15, robot defaults": (LOSSY, LOSSY, CLI_ONLY),
+    "1% loss + 0.1% flips, both ways, --timeout 0.3 --retries 15, MIS_RETRIES 15 MIS_TIMEOUT 4.5": (LOSSY, LOSSY, TUNED),
+    "1% loss + 0.1% flips, robot->host only, tuned both sides": (None, LOSSY, TUNED),
+    "1% loss + 0.1% flips, host->robot only, tuned both sides": (LOSSY, None, TUNED),
     "60% loss, both ways": (Faults(drop=0.6), Faults(drop=0.6), {}),
 }
 

@@ -75,6 +75,10 @@ def parse_log(text: str) -> dict:
 
 
 PROGRESS_S = 60.0
+#: the longest input (libFuzzer's -max_len): its default grows inputs to 4 KB, and an input's
+#: cost is its bytes and its simulated time; 512 B hold a 10-item upload, a parameter session,
+#: 10 camera frames or 45 IMU packets
+MAX_LEN = 512
 
 
 def run_harness(name: str, seconds: float, out: Path, extra: list[str] | None = None, runs: int = 0,
@@ -85,7 +89,7 @@ def run_harness(name: str, seconds: float, out: Path, extra: list[str] | None = 
     crashes = out / "crashes" / name
     crashes.mkdir(parents=True, exist_ok=True)
     before = {p.name for p in crashes.iterdir()}
-    cmd = [str(exe), f"-max_total_time={int(seconds)}", "-print_final_stats=1", "-timeout=20",
+    cmd = [str(exe), f"-max_total_time={int(seconds)}", "-print_final_stats=1", "-timeout=20", f"-max_len={MAX_LEN}",
            "-rss_limit_mb=2048", f"-artifact_prefix={crashes}/", *([f"-runs={runs}"] if runs else []),
            *(extra or []), str(corpus)]
     log = out / f"{name}.log"

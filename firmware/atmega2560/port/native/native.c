@@ -27,6 +27,7 @@ typedef struct {
     uint64_t rx_due_ns, tx_due_ns; /* when the byte on the wire completes */
     uint32_t ubrr;                 /* the divider, U2X mode, as the AVR port sets it */
     uint32_t wire_baud;            /* the sender's rate on wire_in (0: the same as ours) */
+    uint64_t rx_byte_ns, tx_byte_ns; /* a byte's time on each wire (uart_timing) */
     uint16_t lost;
 } nuart_t;
 
@@ -72,6 +73,14 @@ static uint32_t ubrr_for(uint32_t baud) { return (F_CPU_HZ + 4u * baud) / (8u * 
 
 /* 10 bit times at the rate the divider makes. */
 static uint64_t byte_ns(uint32_t baud) { return 10000000000ULL / (baud ? baud : 1u); }
+/* The byte times from the divider and the sender's rate, once per change (not per event). */
+static void uart_timing(nuart_t *u)
+{
+    const uint32_t ours = F_CPU_HZ / (8u * (u->ubrr + 1u));
+    u->tx_byte_ns = byte_ns(ours);
+    u->rx_byte_ns = byte_ns(u->wire_baud ? u->wire_baud : ours);
+}
+
 static uint8_t reset_cause;
 static int reset_requested;
 static uint32_t resets;
@@ -96,6 +105,7 @@ static void hw_clear(int wires)
         u->tx = (fifo_t){txs[i], txn[i], 0, 0};
         static const uint32_t boot_baud[HAL_UART_COUNT] = {HAL_BAUD_HOST, HAL_BAUD_CAMERA, HAL_BAUD_IMU};
         u->ubrr = ubrr_for(boot_baud[i]);
+        uart_timing(u);
         u->tx_due_ns = 0;
         u->lost = 0;
     }
@@ -187,6 +197,7 @@ int hal_uart_set_baud(uint8_t uart, uint32_t baud)
         return -HAL_EINVAL;
     }
     uarts[uart].ubrr = ubrr_for(baud);
+    uart_timing(&uarts[uart]);
     return HAL_OK;
 }
 
@@ -363,15 +374,20 @@ void native_run_us(uint32_t us)
             nuart_t *u = &uarts[i];
             if (fifo_used(&u->wire_in)) {
                 if (!u->rx_due_ns) {
-                    u->rx_due_ns = now_ns + byte_ns(u->wire_baud ? u->wire_baud : hal_uart_baud((uint8_t)i));
+                    u->rx_due_ns = now_ns + u->rx_byte_ns;
                 }
                 next = min_u64(next, u->rx_due_ns);
             }
             if (fifo_used(&u->tx)) {
                 if (!u->tx_due_ns) {
-                    u->tx_due_ns = now_ns + byte_ns(hal_uart_baud((uint8_t)i));
+                    u->tx_due_ns = now_ns + u->tx_byte_ns;
                 }
-                next = min_u64(next, u->tx_due_ns);
+                /* Waking on every byte: each is an event. Else only the ring running empty
+                 * is: the bytes before it leave in a batch at whatever event comes first
+                 * (nobody looks at the ring or the wire in between; the same bytes are on
+                 * the wire at the end of the run). */
+                next = min_u64(next, tx_wake_every ? u->tx_due_ns
+                                                   : u->tx_due_ns + (fifo_used(&u->tx) - 1u) * u->tx_byte_ns);
             }
         }
         if (!ee_due_ns && eq_head != eq_tail) {
@@ -401,12 +417,13 @@ void native_run_us(uint32_t us)
                 u->rx_due_ns = 0;
                 wake = 1;
             }
-            if (u->tx_due_ns && u->tx_due_ns <= now_ns) {
+            while (u->tx_due_ns && u->tx_due_ns <= now_ns) {
                 uint8_t c = fifo_get(&u->tx);
                 if (fifo_free(&u->wire_out)) {
                     fifo_put(&u->wire_out, c);
                 }
-                u->tx_due_ns = 0;
+                /* back to back: the next byte starts as this one ends */
+                u->tx_due_ns = (!tx_wake_every && fifo_used(&u->tx)) ? u->tx_due_ns + u->tx_byte_ns : 0;
                 wake |= tx_wake_every || fifo_used(&u->tx) == 0;
             }
         }
@@ -557,6 +574,7 @@ void native_wire_baud(uint8_t uart, uint32_t baud)
 {
     if (uart < HAL_UART_COUNT) {
         uarts[uart].wire_baud = baud;
+        uart_timing(&uarts[uart]);
     }
 }
 
