@@ -3,8 +3,19 @@
 #ifndef SUR_FMATH_H
 #define SUR_FMATH_H
 
+#include <stdbool.h>
+#include <stdint.h>
+
 #define f_isnan(x) __builtin_isnan(x)
-#define f_isfinite(x) __builtin_isfinite(x)
+/* Finite: the exponent bits are not all ones. A bit test (a few cycles): on the AVR the
+ * builtin becomes two soft-float comparisons (~110 cycles), and the 50 Hz step makes ~40. */
+static inline __attribute__((always_inline)) bool f_isfinite_bits(float x)
+{
+    union { float f; uint32_t u; } v;
+    v.f = x;
+    return (v.u & 0x7F800000UL) != 0x7F800000UL;
+}
+#define f_isfinite(x) f_isfinite_bits(x)
 #define F_NAN __builtin_nanf("")
 #define F_INF __builtin_inff()
 #define F_NOINLINE __attribute__((noinline)) /* where code size matters more than a call */
