@@ -115,21 +115,21 @@ int mix_init(mix_t *x, float t_max_n)
             }
         }
     }
-    x->nz_count = 0;
-    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
-        for (uint8_t c = 0; c < MIX_AXES; c++) {
+    uint8_t n = 0;
+    for (uint8_t c = 0; c < MIX_AXES; c++) {
+        for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
             if (f_abs(m[j][c]) > 1e-6f * big) {
-                x->nz_val[x->nz_count] = m[j][c];
-                x->nz_row[x->nz_count] = j;
-                x->nz_col[x->nz_count] = c;
-                x->nz_count++;
+                x->nz_val[n] = m[j][c];
+                x->nz_row[n] = j;
+                n++;
             }
         }
+        x->nz_end[c] = n;
     }
     return 0;
 }
 
-static uint16_t pulse(float frac)
+static F_NOINLINE uint16_t pulse(float frac)
 {
     if (!(frac > 0.0f)) {
         return 1000u;
@@ -146,17 +146,21 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
     for (uint8_t k = 0; k < MIX_AXES; k++) {
         w[k] = f_isfinite(wrench[k]) ? wrench[k] : 0.0f;
     }
+    /* u = M w, a column at a time: each u[j] still sums its parts in the order of k; a part
+     * that is 0 adds nothing */
     float u[2u * MIX_UNITS] = {0};
-    uint8_t used = 0; /* bit k: wrench part k is not 0 */
+    const float *val = x->nz_val;
+    const uint8_t *row = x->nz_row;
+    uint8_t e = 0;
     for (uint8_t k = 0; k < MIX_AXES; k++) {
-        if (w[k] != 0.0f) {
-            used |= (uint8_t)(1u << k);
+        uint8_t end = x->nz_end[k];
+        float wk = w[k];
+        if (wk == 0.0f) {
+            e = end;
+            continue;
         }
-    }
-    for (uint8_t e = 0; e < x->nz_count; e++) {
-        uint8_t k = x->nz_col[e];
-        if (used & (1u << k)) {
-            u[x->nz_row[e]] += x->nz_val[e] * w[k];
+        for (; e < end; e++) {
+            u[row[e]] += val[e] * wk;
         }
     }
     bool clipped = false;
@@ -174,15 +178,20 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
             worst = t2[i];
         }
     }
+    if (x->t_max_n != x->c_tmax) { /* a new T_max: its square and inverse, once */
+        x->c_tmax = x->t_max_n;
+        x->c_tmax2 = x->t_max_n * x->t_max_n;
+        x->c_inv_tmax = x->t_max_n > 0.0f ? 1.0f / x->t_max_n : 0.0f;
+    }
     float scale = 1.0f;
-    float tmax2 = x->t_max_n * x->t_max_n;
-    float inv_tmax = x->t_max_n > 0.0f ? 1.0f / x->t_max_n : 0.0f;
-    if (worst > tmax2) {
+    bool scaled = worst > x->c_tmax2; /* else the unit forces stay as they are (a factor 1) */
+    if (scaled) {
         scale = x->t_max_n / sqrtf(worst);
     }
+    bool shrunk = scaled && scale < 1.0f;
     x->sat_pos = x->sat_neg = 0;
     for (uint8_t k = 0; k < MIX_AXES; k++) {
-        bool flag = scale < 1.0f || (clipped && (k == 2u || k == 3u || k == 4u));
+        bool flag = shrunk || (clipped && (k == 2u || k == 3u || k == 4u));
         if (flag && w[k] > 0.0f) {
             x->sat_pos |= (uint8_t)(1u << k);
         } else if (flag && w[k] < 0.0f) {
@@ -190,16 +199,22 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
         }
     }
     for (uint8_t i = 0; i < MIX_UNITS; i++) {
-        float ft = u[2u * i] * scale, fz = u[2u * i + 1u] * scale;
-        x->unit_ft[i] = t2[i] > 0.0f ? ft : 0.0f;
-        x->unit_fz[i] = t2[i] > 0.0f ? fz : 0.0f;
-        float t = sqrtf(t2[i]) * scale;
+        float ft = u[2u * i], fz = u[2u * i + 1u], t = sqrtf(t2[i]);
+        if (scaled) {
+            ft *= scale;
+            fz *= scale;
+            t *= scale;
+        }
+        bool any = t2[i] > 0.0f;
+        x->unit_ft[i] = any ? ft : 0.0f;
+        x->unit_fz[i] = any ? fz : 0.0f;
         x->thrust_n[i] = t;
-        if (t > T_EPS_N) {
+        bool on = t > T_EPS_N;
+        if (on) {
             x->alpha_rad[i] = f_atan2(fz, ft); /* fz >= 0: in [0, pi] */
         }
         pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] * INV_PI_F);
-        pulse_us[HAL_PWM_MOTOR0 + i] = t > T_EPS_N ? pulse(t * inv_tmax) : 1000u;
+        pulse_us[HAL_PWM_MOTOR0 + i] = on ? pulse(t * x->c_inv_tmax) : 1000u;
     }
 }
 
