@@ -75,17 +75,23 @@ uint32_t hal_uart_baud(uint8_t uart)
     return (uint32_t)(F_CPU / (8u * ((uint32_t)ubrr + 1u)));
 }
 
+/* The interrupts are written out on the ring's fields (ring.h's rules: the ISR owns one
+ * index): at the camera's 250 kbaud a byte comes every 640 cycles, and calls to the ring's
+ * helpers made each entry save and restore every call-clobbered register (~150 cycles). */
 #define RX_ISR(n)                                                                        \
     ISR(USART##n##_RX_vect)                                                              \
     {                                                                                    \
         uint8_t st = UCSR##n##A;                                                         \
         uint8_t c = UDR##n;                                                              \
         port_uart_t *u = &uarts[n];                                                      \
+        uint8_t h = u->rx.head, next = (uint8_t)((h + 1u) & u->rx.mask);                 \
         if (st & (_BV(FE##n) | _BV(DOR##n))) {                                           \
             u->lost++;                                                                   \
         }                                                                                \
-        if (ring_free(&u->rx)) {                                                         \
-            ring_put(&u->rx, c);                                                         \
+        if (next != u->rx.tail) { /* room */                                             \
+            u->rx.buf[h] = c;                                                            \
+            PORT_BARRIER(); /* the byte is in place before the index says so */          \
+            u->rx.head = next;                                                           \
         } else {                                                                         \
             u->lost++;                                                                   \
         }                                                                                \
@@ -95,8 +101,11 @@ uint32_t hal_uart_baud(uint8_t uart)
     ISR(USART##n##_UDRE_vect)                                                            \
     {                                                                                    \
         port_uart_t *u = &uarts[n];                                                      \
-        if (ring_used(&u->tx)) {                                                         \
-            UDR##n = ring_get(&u->tx);                                                   \
+        uint8_t t = u->tx.tail;                                                          \
+        if (t != u->tx.head) {                                                           \
+            UDR##n = u->tx.buf[t];                                                       \
+            PORT_BARRIER(); /* the byte is read before its place is handed back */       \
+            u->tx.tail = (uint8_t)((t + 1u) & u->tx.mask);                               \
         } else {                                                                         \
             UCSR##n##B &= (uint8_t)~_BV(UDRIE##n);                                       \
         }                                                                                \
