@@ -8,8 +8,12 @@
 
 #define PI_F 3.14159265358979f
 #define DEG(d) ((float)(d) * (PI_F / 180.0f))
-#define T_EPS_N 0.01f
-#define INV_PI_F 0.318309886f /* below this a unit is off and its servo stays */
+#define T_EPS_N 0.01f /* below this a unit is off and its servo stays */
+#define US_PER_RAD (1000.0f / PI_F) /* a servo's pulse: 1000 us over its pi of travel */
+#define MIX_SAME 1e-5f /* entries of a column this close (relative) are one magnitude */
+
+/* nz_row packs a row and a magnitude index in 3 bits each */
+typedef char mix_rows_fit[2u * MIX_UNITS <= 8u ? 1 : -1];
 
 /* The geometry of SUR IV (DESIGN.md): front-right, rear-right, rear-left, front-left. */
 static const SUR_FLASH mix_unit_t frame[MIX_UNITS] = {
@@ -35,6 +39,29 @@ static void column(uint8_t j, float col[MIX_AXES])
     } else {             /* vertical: force z = (0, 0, 1); r x z */
         col[0] = 0.0f; col[1] = 0.0f; col[2] = 1.0f;
         col[3] = u.r_m * s; col[4] = -u.r_m * c; col[5] = 0.0f;
+    }
+}
+
+/* In each column, the entries of one magnitude (the frame's symmetry: within MIX_SAME of
+ * each other) share one product |m| w_k, each added with its sign: nz_val becomes the
+ * distinct magnitudes (in place: never more of them than entries read), nz_row gets which. */
+static F_NOINLINE void group(mix_t *x)
+{
+    uint8_t e = 0, ng = 0;
+    for (uint8_t c = 0; c < MIX_AXES; c++) {
+        uint8_t g0 = ng;
+        for (; e < x->nz_end[c]; e++) {
+            float v = x->nz_val[e], mag = f_abs(v);
+            uint8_t g = g0;
+            while (g < ng && !(f_abs(x->nz_val[g] - mag) <= MIX_SAME * mag)) {
+                g++;
+            }
+            if (g == ng) {
+                x->nz_val[ng++] = mag;
+            }
+            x->nz_row[e] = (uint8_t)(x->nz_row[e] | (uint8_t)((g - g0) << 3) | (v < 0.0f ? MIX_NZ_NEG : 0u));
+        }
+        x->nz_gend[c] = ng;
     }
 }
 
@@ -126,18 +153,21 @@ int mix_init(mix_t *x, float t_max_n)
         }
         x->nz_end[c] = n;
     }
+    group(x);
     return 0;
 }
 
-static F_NOINLINE uint16_t pulse(float frac)
+/* 1000 us + x k (us, k: us per unit of x) rounded, within 1000..2000 us. */
+static F_NOINLINE uint16_t pulse(float x, float k)
 {
-    if (!(frac > 0.0f)) {
+    float v = x * k;
+    if (!(v > 0.0f)) {
         return 1000u;
     }
-    if (frac > 1.0f) {
-        frac = 1.0f;
+    if (v > 1000.0f) {
+        v = 1000.0f;
     }
-    return (uint16_t)(1000.0f + 1000.0f * frac + 0.5f);
+    return (uint16_t)(1000u + (uint16_t)(v + 0.5f));
 }
 
 void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * MIX_UNITS])
@@ -146,21 +176,30 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
     for (uint8_t k = 0; k < MIX_AXES; k++) {
         w[k] = f_isfinite(wrench[k]) ? wrench[k] : 0.0f;
     }
-    /* u = M w, a column at a time: each u[j] still sums its parts in the order of k; a part
-     * that is 0 adds nothing */
+    /* u = M w, a column at a time (a part that is 0 adds nothing), one product per magnitude */
     float u[2u * MIX_UNITS] = {0};
-    const float *val = x->nz_val;
     const uint8_t *row = x->nz_row;
-    uint8_t e = 0;
+    uint8_t e = 0, g = 0;
     for (uint8_t k = 0; k < MIX_AXES; k++) {
-        uint8_t end = x->nz_end[k];
+        uint8_t end = x->nz_end[k], gend = x->nz_gend[k];
         float wk = w[k];
         if (wk == 0.0f) {
             e = end;
+            g = gend;
             continue;
         }
+        float p[2u * MIX_UNITS]; /* the column's products, one per magnitude */
+        for (uint8_t i = 0; g < gend; g++, i++) {
+            p[i] = x->nz_val[g] * wk;
+        }
         for (; e < end; e++) {
-            u[row[e]] += val[e] * wk;
+            uint8_t r = row[e];
+            float v = p[(r >> 3) & 7u];
+            if (r & MIX_NZ_NEG) {
+                u[r & 7u] -= v;
+            } else {
+                u[r & 7u] += v;
+            }
         }
     }
     bool clipped = false;
@@ -178,10 +217,10 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
             worst = t2[i];
         }
     }
-    if (x->t_max_n != x->c_tmax) { /* a new T_max: its square and inverse, once */
+    if (x->t_max_n != x->c_tmax) { /* a new T_max: its square and the motors' us per N, once */
         x->c_tmax = x->t_max_n;
         x->c_tmax2 = x->t_max_n * x->t_max_n;
-        x->c_inv_tmax = x->t_max_n > 0.0f ? 1.0f / x->t_max_n : 0.0f;
+        x->c_us_per_n = x->t_max_n > 0.0f ? 1000.0f / x->t_max_n : 0.0f;
     }
     float scale = 1.0f;
     bool scaled = worst > x->c_tmax2; /* else the unit forces stay as they are (a factor 1) */
@@ -213,8 +252,8 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
         if (on) {
             x->alpha_rad[i] = f_atan2(fz, ft); /* fz >= 0: in [0, pi] */
         }
-        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] * INV_PI_F);
-        pulse_us[HAL_PWM_MOTOR0 + i] = on ? pulse(t * x->c_inv_tmax) : 1000u;
+        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i], US_PER_RAD);
+        pulse_us[HAL_PWM_MOTOR0 + i] = on ? pulse(t, x->c_us_per_n) : 1000u;
     }
 }
 
@@ -222,7 +261,7 @@ void mix_neutral(mix_t *x, uint16_t pulse_us[2u * MIX_UNITS])
 {
     for (uint8_t i = 0; i < MIX_UNITS; i++) {
         x->thrust_n[i] = 0.0f;
-        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i] * INV_PI_F);
+        pulse_us[HAL_PWM_SERVO0 + i] = pulse(x->alpha_rad[i], US_PER_RAD);
         pulse_us[HAL_PWM_MOTOR0 + i] = 1000u;
     }
     for (uint8_t i = 0; i < MIX_UNITS; i++) {

@@ -9,9 +9,10 @@
  * the 6 x 8 effectiveness matrix B (wrench = B u, u = (f_t0, f_z0, ..., f_t3, f_z3)) and its
  * pseudo-inverse M = B^T (B B^T)^-1 are built from it at init (6 x 6 Gauss-Jordan, once).
  *
- * Per step: u = M w over M's non-zero entries, a wrench part's column at a time (24
- * multiply-adds for this geometry, fewer when a wrench part is 0, as the sway demand always
- * is: 32 entries, 8 in the sway column); vertical parts below 0 are clipped (the nozzles
+ * Per step: u = M w over M's non-zero entries, a wrench part's column at a time, one
+ * product per distinct magnitude in the column (the frame's symmetry: 6 products and 24
+ * signed additions for this geometry, fewer when a wrench part is 0, as the sway demand
+ * always is); vertical parts below 0 are clipped (the nozzles
  * cannot push up: the robot rises on its buoyancy) and flag Fz, Mx, My; if a unit then
  * needs more than T_max, every component is scaled by the same factor, which keeps the
  * wrench's direction, and every demanded axis is flagged in its demand's direction. Servo
@@ -32,14 +33,18 @@ typedef struct {
     float azimuth_rad, r_m, h_m;
 } mix_unit_t;
 
+#define MIX_NZ_NEG 0x80u
+
 typedef struct {
     float b[MIX_AXES][2u * MIX_UNITS]; /* the effectiveness matrix */
-    /* the pseudo-inverse M's non-zero entries (the geometry leaves 32 of 48), walked per step:
-     * column by column (wrench part k's entries end before nz_end[k]), each with its row */
+    /* the pseudo-inverse M's non-zero entries (the geometry leaves 32 of 48), walked per step
+     * column by column: wrench part k's entries end before nz_end[k], its distinct magnitudes
+     * (nz_val) before nz_gend[k]; an entry (nz_row) is its row (bits 0-2), which of its
+     * column's magnitudes (bits 3-5) and MIX_NZ_NEG for a negative one */
     float nz_val[2u * MIX_UNITS * MIX_AXES];
-    uint8_t nz_row[2u * MIX_UNITS * MIX_AXES], nz_end[MIX_AXES];
+    uint8_t nz_row[2u * MIX_UNITS * MIX_AXES], nz_end[MIX_AXES], nz_gend[MIX_AXES];
     float t_max_n;
-    float c_tmax, c_tmax2, c_inv_tmax; /* t_max_n's square and inverse, for the t_max_n they were made of */
+    float c_tmax, c_tmax2, c_us_per_n; /* t_max_n's square and 1000 us / t_max_n, for the t_max_n they were made of */
     float alpha_rad[MIX_UNITS];        /* last servo angle of each unit */
     /* results of the last mix_update */
     float thrust_n[MIX_UNITS];
