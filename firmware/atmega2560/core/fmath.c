@@ -4,25 +4,36 @@
 /* atan2(y, x) to within 0.0038 rad (0.22 degrees; a servo's 1 us is 0.18 degrees), in about
  * a fifth of avr-libc's atan2f: atan(z) ~ z (pi/4 + 0.273 (1 - |z|)) on |z| <= 1, the rest by
  * symmetry. 0 for (0, 0). */
+static inline __attribute__((always_inline)) uint32_t f_bits(float x)
+{
+    union { float f; uint32_t u; } v;
+    v.f = x;
+    return v.u;
+}
+
+/* The comparisons are on the bits (the soft-float ones cost ~50 cycles each): for
+ * magnitudes (sign clear) the bits order as the values do, == 0 is bits 0, and x < 0 is the
+ * sign set on a non-zero magnitude; a NaN argument gives a NaN either way. */
 float f_atan2(float y, float x)
 {
     const float pi_4 = 0.78539816f, pi_2 = 1.57079633f, pi = 3.14159265f;
     float ax = f_abs(x), ay = f_abs(y);
-    if (ax == 0.0f && ay == 0.0f) {
+    uint32_t bx = f_bits(ax), by = f_bits(ay);
+    if (bx == 0u && by == 0u) {
         return 0.0f;
     }
     float a;
-    if (ay <= ax) {
+    if (by <= bx) {
         float z = ay / ax;
         a = z * (pi_4 + 0.273f * (1.0f - z));
     } else {
         float z = ax / ay;
         a = pi_2 - z * (pi_4 + 0.273f * (1.0f - z));
     }
-    if (x < 0.0f) {
+    if ((f_bits(x) & 0x80000000UL) && bx != 0u) {
         a = pi - a;
     }
-    return y < 0.0f ? -a : a;
+    return (f_bits(y) & 0x80000000UL) && by != 0u ? -a : a;
 }
 
 /* sin and cos of x (any finite angle) to within 2e-4, a fifth of libm's cost on the AVR:
