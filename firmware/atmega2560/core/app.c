@@ -375,7 +375,7 @@ void app_init(app_t *a)
 
 bool app_busy(const app_t *a)
 {
-    return a->tick_events || a->telem_due || a->ctl.avoid_due || a->ctl.avoid.w.stage != AVOID_STAGE_IDLE || mission_busy(&a->mission) || a->params.dirty || a->params.w_state != 0
+    return a->tick_events || a->beat_due || a->telem_due || a->ctl.avoid_due || a->ctl.avoid.w.stage != AVOID_STAGE_IDLE || mission_busy(&a->mission) || a->params.dirty || a->params.w_state != 0
         || a->param_stream < PARAM_COUNT
         || a->reset_pending || sign_busy(&a->sign) || a->ctl.sense.baro.in_flight || a->ctl.sense.cfg_step != 0 || hal_eeprom_pending() != 0;
 }
@@ -462,10 +462,11 @@ static void camera_watch(app_t *a, uint32_t now)
     } else if (ok) {
         a->camera_lost = false;
     }
-    if (a->ticks % 10u == 7u && (a->ctl.avoid.state != SUR_AVOID_STATE_CLEAR || a->ticks % 50u == 7u)) {
+    uint8_t phase = a->tick_phase; /* ticks % 50: % 10 and % 5 of it are those of ticks */
+    if (phase % 10u == 7u && (a->ctl.avoid.state != SUR_AVOID_STATE_CLEAR || phase == 7u)) {
         send_avoidance(a);
     }
-    if (a->ticks % 5u != 0u) {
+    if (phase % 5u != 0u) {
         return;
     }
     for (uint8_t k = 0; k < OBST_MAX; k++) {
@@ -493,6 +494,19 @@ void app_poll(app_t *a)
      * each link: frames per link per wake, bytes per call (link_recv), so that a link at
      * full line rate starves neither the other link nor the sensors. */
     sense_poll(&a->ctl.sense, hal_millis(), params_get(&a->params, PARAM_IMU_AUTOCFG) >= 0.5f);
+    if (a->beat_due) { /* the tick's once-a-second message, first as when the tick sent it */
+        uint8_t due = a->beat_due;
+        a->beat_due = 0;
+        if (due & APP_BEAT_HEARTBEAT) {
+            send_heartbeat(a);
+        }
+        if (due & APP_BEAT_STATUS) {
+            send_status(a);
+        }
+        if (due & APP_BEAT_MISSION_CURRENT) {
+            send_mission_current(a);
+        }
+    }
     uint8_t budget = sign_frames_per_poll(&a->sign, 8);
     while (budget-- && link_recv(&a->host, &a->msg)) {
         handle_host(a, &a->msg);
@@ -558,16 +572,17 @@ static void host_link_check(app_t *a, uint32_t now)
 void app_tick(app_t *a)
 {
     a->ticks++;
+    uint8_t phase = (uint8_t)(a->tick_phase + 1u);
+    a->tick_phase = phase = (phase == APP_TICK_HZ || a->ticks == 0u) ? 0u : phase;
     uint32_t now = hal_millis();
     on_events(a, ctl_tick(&a->ctl, &a->params, now, 1.0f / (float)APP_TICK_HZ));
     host_link_check(a, now);
-    uint32_t phase = a->ticks % APP_TICK_HZ;
-    if (phase == 1) {
-        send_heartbeat(a);
-    } else if (phase == 2) {
-        send_status(a);
-    } else if (phase == 3) {
-        send_mission_current(a);
+    if (phase == 1u) {
+        a->beat_due |= APP_BEAT_HEARTBEAT;
+    } else if (phase == 2u) {
+        a->beat_due |= APP_BEAT_STATUS;
+    } else if (phase == 3u) {
+        a->beat_due |= APP_BEAT_MISSION_CURRENT;
     }
     a->telem_due++;
 }

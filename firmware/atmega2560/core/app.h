@@ -4,8 +4,9 @@
  * app_tick at APP_TICK_HZ from its timer. app is the dispatcher: messages to the mission
  * protocol, the parameters and the commands. The tick runs the control step (ctl.h) and
  * its mission logic (the next item, the end, the failsafes); the messages that follow from
- * it (MISSION_ITEM_REACHED, MISSION_CURRENT, STATUSTEXT) and the telemetry streams (telem.h)
- * go out from the app_poll right after it, so that the step itself stays short.
+ * it (MISSION_ITEM_REACHED, MISSION_CURRENT, STATUSTEXT), the once-a-second HEARTBEAT,
+ * SUR_STATUS and MISSION_CURRENT and the telemetry streams (telem.h) go out from the
+ * app_poll right after it, so that the step itself stays short.
  */
 #ifndef SUR_APP_H
 #define SUR_APP_H
@@ -22,6 +23,12 @@
 
 #define APP_TICK_HZ 50u
 
+/* The once-a-second messages, each on its own tick of the second (app_tick marks it due,
+ * the app_poll right after sends it). */
+#define APP_BEAT_HEARTBEAT 1u
+#define APP_BEAT_STATUS 2u
+#define APP_BEAT_MISSION_CURRENT 4u
+
 /* EEPROM map: parameters (two slots), the signing record, the mission (two slots, at 464 as
  * before signing), the signing key (the last 32 bytes). */
 #define APP_EE_PARAMS 0u
@@ -37,6 +44,8 @@ typedef struct {
     params_t params;
     mission_t mission;
     uint32_t ticks;         /* app_tick calls since init */
+    uint8_t tick_phase;     /* ticks % APP_TICK_HZ, kept (a 32-bit modulo costs ~600 cycles) */
+    uint8_t beat_due;       /* APP_BEAT_*: the tick's periodic message that app_poll sends */
     uint16_t param_stream;  /* next index of a PARAM_REQUEST_LIST stream; PARAM_COUNT: none */
     uint8_t param_peer_sys, param_peer_comp;
     bool armed;
