@@ -78,18 +78,18 @@ uint32_t hal_uart_baud(uint8_t uart)
 /* The interrupts are written out on the ring's fields (ring.h's rules: the ISR owns one
  * index): at the camera's 250 kbaud a byte comes every 640 cycles, and calls to the ring's
  * helpers made each entry save and restore every call-clobbered register (~150 cycles). */
-#define RX_ISR(n)                                                                        \
+#define RX_ISR(n, buf)                                                                   \
     ISR(USART##n##_RX_vect)                                                              \
     {                                                                                    \
         uint8_t st = UCSR##n##A;                                                         \
         uint8_t c = UDR##n;                                                              \
         port_uart_t *u = &uarts[n];                                                      \
-        uint8_t h = u->rx.head, next = (uint8_t)((h + 1u) & u->rx.mask);                 \
+        uint8_t h = u->rx.head, next = (uint8_t)((h + 1u) & (sizeof buf - 1u));          \
         if (st & (_BV(FE##n) | _BV(DOR##n))) {                                           \
             u->lost++;                                                                   \
         }                                                                                \
         if (next != u->rx.tail) { /* room */                                             \
-            u->rx.buf[h] = c;                                                            \
+            buf[h] = c; /* the ring's own buffer, by name: no pointer to load */         \
             PORT_BARRIER(); /* the byte is in place before the index says so */          \
             u->rx.head = next;                                                           \
         } else {                                                                         \
@@ -111,9 +111,9 @@ uint32_t hal_uart_baud(uint8_t uart)
         }                                                                                \
     }
 
-RX_ISR(0)
-RX_ISR(1)
-RX_ISR(2)
+RX_ISR(0, host_rx)
+RX_ISR(1, cam_rx)
+RX_ISR(2, imu_rx)
 TX_ISR(0)
 TX_ISR(1)
 TX_ISR(2)
