@@ -76,25 +76,63 @@ uint32_t hal_uart_baud(uint8_t uart)
 }
 
 /* The interrupts are written out on the ring's fields (ring.h's rules: the ISR owns one
- * index): at the camera's 250 kbaud a byte comes every 640 cycles, and calls to the ring's
- * helpers made each entry save and restore every call-clobbered register (~150 cycles). */
+ * index). At the camera's 250 kbaud a byte comes every 640 cycles during a burst, mostly
+ * inside the 50 Hz step: the receive interrupt is a few instructions of assembly that save
+ * only the 4 registers and SREG they use (~60 cycles in all; gcc's prologue for the same C
+ * saved 11 and RAMPZ, ~88; with calls to the ring's helpers, ~190). As in C: status, then
+ * the byte; a framing error or overrun counts as lost; the byte goes in at head while
+ * head + 1 != tail (room), and only then does head move; a full ring counts it as lost. */
 #define RX_ISR(n, buf)                                                                   \
-    ISR(USART##n##_RX_vect)                                                              \
+    ISR(USART##n##_RX_vect, ISR_NAKED)                                                   \
     {                                                                                    \
-        uint8_t st = UCSR##n##A;                                                         \
-        uint8_t c = UDR##n;                                                              \
-        port_uart_t *u = &uarts[n];                                                      \
-        uint8_t h = u->rx.head, next = (uint8_t)((h + 1u) & (sizeof buf - 1u));          \
-        if (st & (_BV(FE##n) | _BV(DOR##n))) {                                           \
-            u->lost++;                                                                   \
-        }                                                                                \
-        if (next != u->rx.tail) { /* room */                                             \
-            buf[h] = c; /* the ring's own buffer, by name: no pointer to load */         \
-            PORT_BARRIER(); /* the byte is in place before the index says so */          \
-            u->rx.head = next;                                                           \
-        } else {                                                                         \
-            u->lost++;                                                                   \
-        }                                                                                \
+        __asm__ __volatile__(                                                            \
+            "push r24\n\t"                                                                \
+            "in   r24, __SREG__\n\t"                                                      \
+            "push r24\n\t"                                                                \
+            "push r25\n\t"                                                                \
+            "push r30\n\t"                                                                \
+            "push r31\n\t"                                                                \
+            "lds  r25, %[ucsra]\n\t"                                                      \
+            "lds  r24, %[udr]\n\t"                                                        \
+            "andi r25, %[err]\n\t"                                                        \
+            "breq 1f\n\t"                                                                 \
+            "lds  r30, %[lost]\n\t"                                                       \
+            "lds  r31, %[lost]+1\n\t"                                                     \
+            "adiw r30, 1\n\t"                                                             \
+            "sts  %[lost]+1, r31\n\t"                                                     \
+            "sts  %[lost], r30\n"                                                         \
+            "1:\n\t"                                                                      \
+            "lds  r30, %[head]\n\t"                                                       \
+            "mov  r25, r30\n\t"                                                           \
+            "subi r25, 0xFF\n\t"                                                          \
+            "andi r25, %[mask]\n\t"                                                       \
+            "lds  r31, %[tail]\n\t"                                                       \
+            "cp   r25, r31\n\t"                                                           \
+            "breq 2f\n\t"                                                                 \
+            "ldi  r31, 0\n\t"                                                             \
+            "subi r30, lo8(-(%[rb]))\n\t"                                                \
+            "sbci r31, hi8(-(%[rb]))\n\t"                                                \
+            "st   Z, r24\n\t"                                                             \
+            "sts  %[head], r25\n\t"                                                       \
+            "rjmp 3f\n"                                                                   \
+            "2:\n\t"                                                                      \
+            "lds  r30, %[lost]\n\t"                                                       \
+            "lds  r31, %[lost]+1\n\t"                                                     \
+            "adiw r30, 1\n\t"                                                             \
+            "sts  %[lost]+1, r31\n\t"                                                     \
+            "sts  %[lost], r30\n"                                                         \
+            "3:\n\t"                                                                      \
+            "pop  r31\n\t"                                                                \
+            "pop  r30\n\t"                                                                \
+            "pop  r25\n\t"                                                                \
+            "pop  r24\n\t"                                                                \
+            "out  __SREG__, r24\n\t"                                                      \
+            "pop  r24\n\t"                                                                \
+            "reti\n\t"                                                                    \
+            ::[ucsra] "n"(_SFR_MEM_ADDR(UCSR##n##A)), [udr] "n"(_SFR_MEM_ADDR(UDR##n)),  \
+            [err] "M"(_BV(FE##n) | _BV(DOR##n)), [lost] "i"(&uarts[n].lost),             \
+            [head] "i"(&uarts[n].rx.head), [tail] "i"(&uarts[n].rx.tail),                \
+            [mask] "M"(sizeof buf - 1u), [rb] "i"(buf));                                \
     }
 
 #define TX_ISR(n)                                                                        \
