@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from hil.backends.avr import marker_spans
+from hil.scenario import load
+from hil.sim.run import run_scenario
 from hil.simgcs import SimGcs
 
 pytestmark = pytest.mark.avr
 
 F_CPU = 16_000_000
 STEP_BUDGET = F_CPU // 50  # one 50 Hz period
+SCEN = Path(__file__).resolve().parents[1] / "hil" / "scenarios"
 
 
 def step_cycles(sim, seconds):
@@ -69,3 +74,21 @@ def test_app_poll_is_timed_too_and_stays_short_during_upload_and_download(avr_ro
     polls.sort()
     assert polls[len(polls) // 2] <= 4_000  # measured 3275 (a clock read a link_recv call)
     assert polls[-1] <= 54_400 + 20_000  # one EEPROM byte time plus a frame's handling
+
+
+def test_worst_step_with_four_obstacles_reported_stays_within_a_quarter_period(tmp_path):
+    """The issue's budget with camera traffic: avoid_cost_four.toml (the camera model reports
+    four spheres at 20 Hz over USART1 at 250 000 baud, one of them on the track; the avoidance
+    updates run between the steps), the whole 40 s scenario (~12 s of wall time). Every 50 Hz
+    step, the interrupts that fall into it included (GPIOR0 1 -> 2 around app_tick, report
+    key firmware.step_cycles_marked_max), within 80 000 cycles. Measured: worst 63 708,
+    99th percentile 60 113 (before the step's cost was cut: 90 947 / 76 814)."""
+    scn = load(SCEN / "avoid_cost_four.toml", ['sim.backend="avr"'])
+    rep = run_scenario(scn, tmp_path, plots=False)
+    fw = rep["firmware"]
+    assert rep["mission_start_t_s"] is not None
+    assert rep["tlog_packets"]["camera"] > 500 and rep["bytes_dropped"]["camera"] == 0  # the reports came
+    assert fw["avoid_updates"] > 300                       # 12.5 Hz while it swam to the target
+    assert fw["step_cycles_marked_p99"] is not None
+    assert fw["step_cycles_marked_max"] <= STEP_BUDGET // 4  # 80 000 cycles: 25 % of the period
+    assert fw["step_cycles_max"] <= STEP_BUDGET // 4         # the firmware's own figure (SUR_STATUS) too
