@@ -86,9 +86,10 @@ def test_monitor_records_a_tlog_that_pymavlink_reads_back(live_robot, tmp_path):
     msgs = json.loads(p.stdout)
     assert len(msgs) == recorded
     kinds = [k for k, _, _ in msgs]
-    # 1 Hz each for 3.2 s: 3 or 4 of each (2 if a loaded machine slows the simulation)
+    # 1 Hz each for 3.2 s: 3 or 4 of each; on a loaded machine 2 (the simulation slowed), or 5
+    # (it fell behind the wall clock before the window and caught up inside it)
     for kind in ("HEARTBEAT", "SUR_STATUS", "MISSION_CURRENT"):
-        assert 2 <= kinds.count(kind) <= 4, (kind, kinds)
+        assert 2 <= kinds.count(kind) <= 5, (kind, kinds)
     assert "BAD_DATA" not in kinds and {s for _, _, s in msgs} == {1}
     stamps = [t for _, t, _ in msgs]
     assert stamps == sorted(stamps) and t0 <= stamps[0] and stamps[-1] <= t1
