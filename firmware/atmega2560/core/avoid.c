@@ -214,8 +214,9 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
                 occ_id = o->id;
             }
         }
-        if (f_abs(r->z - o->p[2]) >= gap) {
-            continue; /* over or under it */
+        if (f_abs(r->z - o->p[2]) >= gap && f_abs(tz - o->p[2]) >= gap) {
+            continue; /* over or under it, now and at the target's depth (a depth change ends
+                       * when the obstacle is passed, not when the robot is over it) */
         }
         avoid_geo_t *gi = &g[i];
         *gi = (avoid_geo_t){.px = ox - r->x, .py = oy - r->y, .ox = o->v[0], .oy = o->v[1],

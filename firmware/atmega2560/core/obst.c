@@ -139,22 +139,28 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
     slot->t_ms = r->time_boot_ms;
     slot->id = r->id;
     float sp2 = slot->v[0] * slot->v[0] + slot->v[1] * slot->v[1];
-    slot->flags = (uint8_t)((r->flags & (uint8_t)~SUR_OBSTACLE_FLAGS_DYNAMIC)
-                            | (sp2 > OBST_DYNAMIC_MPS * OBST_DYNAMIC_MPS ? SUR_OBSTACLE_FLAGS_DYNAMIC : 0u));
+    /* DYNAMIC: the camera says so (its speed against its velocity's sigma) and the filtered
+     * speed is above OBST_DYNAMIC_MPS; a young track's noisy first velocity is not enough */
+    slot->flags = (uint8_t)(r->flags & (sp2 > OBST_DYNAMIC_MPS * OBST_DYNAMIC_MPS ? 0xFFu : (uint8_t)~SUR_OBSTACLE_FLAGS_DYNAMIC));
     slot->used = true;
     slot->lost = false;
     t->reports++;
 }
 
-bool obst_in_view(const nav_t *n, const float p[3])
+/* True when the camera would see the obstacle (radius r) at W position p from pose n: a disc
+ * of its radius round its centre inside the horizontal and vertical fields of view from the
+ * lens, with a margin (the camera drops blobs that touch the frame's border; the disc also
+ * keeps out what is too near to fit), and nearer than OBST_VIEW_FAR_M ahead. An obstacle
+ * well above or below the robot is out of view (it was forgotten at once after a depth
+ * change, and the robot came back down on it). Level: the pitch is small beside the margin. */
+static bool in_view(const nav_t *n, const float p[3], float r)
 {
     float s, c;
     f_sincos(n->yaw, &s, &c);
     float dx = p[0] - n->x, dy = p[1] - n->y;
-    float bx = c * dx + s * dy, by = c * dy - s * dx; /* body x, y (level) */
-    float r2 = dx * dx + dy * dy;
-    return bx > 0.0f && f_abs(by) < OBST_VIEW_TAN * bx && r2 > OBST_VIEW_NEAR_M * OBST_VIEW_NEAR_M
-        && r2 < OBST_VIEW_FAR_M * OBST_VIEW_FAR_M;
+    float bx = c * dx + s * dy - OBST_LENS_X_M, by = c * dy - s * dx; /* from the lens, body x, y */
+    return f_abs(by) + OBST_VIEW_KR * r < OBST_VIEW_TAN * bx
+        && f_abs(p[2] - n->z) + OBST_VIEW_KV * r < OBST_VIEW_TAN_V * bx && bx < OBST_VIEW_FAR_M;
 }
 
 void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms)
@@ -174,7 +180,7 @@ void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms)
         }
         float dt = (float)age * 0.001f;
         const float p[3] = {o->p[0] + o->v[0] * dt, o->p[1] + o->v[1] * dt, o->p[2]};
-        if (obst_in_view(n, p)) {
+        if (in_view(n, p, o->radius_m)) {
             o->used = false; /* the camera would see it if it were there */
         }
     }

@@ -30,8 +30,13 @@
 #define OBST_SILENT_MS 2000u
 #define OBST_MAX_AGE_MS 500u
 #define OBST_KEEP_MS 15000u
-#define OBST_VIEW_TAN 0.577f   /* tan 30 deg: well inside the 90 deg field of view */
-#define OBST_VIEW_NEAR_M 0.40f
+/* "should be in view": the obstacle's disc inside 40 deg of the 45 deg horizontal half field
+ * of view and 32 deg of the 36.9 deg vertical one (QVGA 4:3), from the lens */
+#define OBST_VIEW_TAN 0.839f     /* tan 40 deg */
+#define OBST_VIEW_KR 1.305f      /* 1 / cos 40 deg: a disc of radius r clears the edge by r */
+#define OBST_VIEW_TAN_V 0.625f   /* tan 32 deg */
+#define OBST_VIEW_KV 1.179f      /* 1 / cos 32 deg */
+#define OBST_LENS_X_M 0.20f      /* the lens ahead of the centre (the camera's LENS_OFFSET_B) */
 #define OBST_VIEW_FAR_M 2.50f
 #define OBST_ASSOC_M 0.25f        /* a new track this near a quiet entry is the same obstacle */
 #define OBST_ASSOC_QUIET_MS 150u  /* ... an entry not reported for this long */
@@ -69,9 +74,6 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
 
 /* Drops expired entries (the navigation's pose says which are in the camera's view). */
 void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms);
-
-/* True when the obstacle at W position p should be in the camera's view from pose n. */
-bool obst_in_view(const nav_t *n, const float p[3]);
 
 /* True when the camera talked within OBST_SILENT_MS. */
 bool obst_camera_ok(const obst_table_t *t, uint32_t now_ms);
