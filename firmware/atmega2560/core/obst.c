@@ -140,8 +140,12 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
     slot->id = r->id;
     float sp2 = slot->v[0] * slot->v[0] + slot->v[1] * slot->v[1];
     /* DYNAMIC: the camera says so (its speed against its velocity's sigma) and the filtered
-     * speed is above OBST_DYNAMIC_MPS; a young track's noisy first velocity is not enough */
-    slot->flags = (uint8_t)(r->flags & (sp2 > OBST_DYNAMIC_MPS * OBST_DYNAMIC_MPS ? 0xFFu : (uint8_t)~SUR_OBSTACLE_FLAGS_DYNAMIC));
+     * speed is above OBST_DYNAMIC_MPS and 4 sigma_v; a young track's noisy first velocity is
+     * not enough, nor the camera's velocity error, which lasts seconds (a static obstacle seen
+     * "moving" at 0.05 m/s with sigma 0.02 took a depth change and was extrapolated past the
+     * robot while out of view below it) */
+    bool dyn = sp2 > OBST_DYNAMIC_MPS * OBST_DYNAMIC_MPS && sp2 > 16.0f * r->sigma_vel * r->sigma_vel;
+    slot->flags = (uint8_t)(r->flags & (dyn ? 0xFFu : (uint8_t)~SUR_OBSTACLE_FLAGS_DYNAMIC));
     slot->used = true;
     slot->lost = false;
     t->reports++;
