@@ -12,8 +12,9 @@
  *   the uncertain velocity inflates the cone by a disc of radius r_v = AVOID_KSIG * sigma_vel
  *   in velocity space (a Minkowski sum): V_R conflicts when its distance to the nominal cone
  *   is at most r_v (one square root).
- *   An obstacle whose vertical extent, grown by R_B + R_T, does not reach the robot's depth
- *   is not in the way (the depth sensor's z against the table's z and half height).
+ *   An obstacle whose vertical extent, grown by R_B + R_T, reaches neither the robot's depth
+ *   nor the target's is not in the way (the depth sensor's z and the target's against the
+ *   table's z and half height: a depth change lasts until the obstacle is passed).
  * Escape headings: the two velocities of the robot's speed whose relative velocity lies on
  * the inflated cone's left / right boundary (a line-circle intersection); their headings
  * (one atan2 each) and the turn times t_L, t_R (eq 7-9): the time a turn with the robot's

@@ -8,7 +8,9 @@
  * A new camera track where an entry went quiet (the camera lost it, or it left the view and
  * came back) takes that entry over (OBST_ASSOC_M). Position (predicted with the velocity) and
  * velocity are low-passed per report (OBST_ALPHA); a camera velocity above OBST_V_MAX_MPS is
- * not believed. DYNAMIC is set from the filtered velocity.
+ * not believed. DYNAMIC: the camera says so and the filtered speed is above OBST_DYNAMIC_MPS
+ * and 4 sigma_v. An entry the camera should see (its disc inside the fields of view from the
+ * lens, with a margin) and does not report is dropped; out of view it is remembered.
  * Reports made while the robot turns faster than OBST_TURN_MAX_RPS are left out: the view
  * sweeps, the blobs smear and split, the camera's tracks jump; the table keeps what it had.
  *
