@@ -8,7 +8,9 @@
  * A new camera track where an entry went quiet (the camera lost it, or it left the view and
  * came back) takes that entry over (OBST_ASSOC_M). Position (predicted with the velocity) and
  * velocity are low-passed per report (OBST_ALPHA); a camera velocity above OBST_V_MAX_MPS is
- * not believed. DYNAMIC is set from the filtered velocity.
+ * not believed. DYNAMIC: the camera says so and the filtered speed is above OBST_DYNAMIC_MPS
+ * and 4 sigma_v. An entry the camera should see (its disc inside the fields of view from the
+ * lens, with a margin) and does not report is dropped; out of view it is remembered.
  * Reports made while the robot turns faster than OBST_TURN_MAX_RPS are left out: the view
  * sweeps, the blobs smear and split, the camera's tracks jump; the table keeps what it had.
  *
@@ -30,8 +32,13 @@
 #define OBST_SILENT_MS 2000u
 #define OBST_MAX_AGE_MS 500u
 #define OBST_KEEP_MS 15000u
-#define OBST_VIEW_TAN 0.577f   /* tan 30 deg: well inside the 90 deg field of view */
-#define OBST_VIEW_NEAR_M 0.40f
+/* "should be in view": the obstacle's disc inside 40 deg of the 45 deg horizontal half field
+ * of view and 32 deg of the 36.9 deg vertical one (QVGA 4:3), from the lens */
+#define OBST_VIEW_TAN 0.839f     /* tan 40 deg */
+#define OBST_VIEW_KR 1.305f      /* 1 / cos 40 deg: a disc of radius r clears the edge by r */
+#define OBST_VIEW_TAN_V 0.625f   /* tan 32 deg */
+#define OBST_VIEW_KV 1.179f      /* 1 / cos 32 deg */
+#define OBST_LENS_X_M 0.20f      /* the lens ahead of the centre (the camera's LENS_OFFSET_B) */
 #define OBST_VIEW_FAR_M 2.50f
 #define OBST_ASSOC_M 0.25f        /* a new track this near a quiet entry is the same obstacle */
 #define OBST_ASSOC_QUIET_MS 150u  /* ... an entry not reported for this long */
@@ -69,9 +76,6 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
 
 /* Drops expired entries (the navigation's pose says which are in the camera's view). */
 void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms);
-
-/* True when the obstacle at W position p should be in the camera's view from pose n. */
-bool obst_in_view(const nav_t *n, const float p[3]);
 
 /* True when the camera talked within OBST_SILENT_MS. */
 bool obst_camera_ok(const obst_table_t *t, uint32_t now_ms);
