@@ -620,13 +620,20 @@ def test_monitor_ends_on_ctrl_c_with_exit_0_and_a_complete_tlog(tmp_path, peer_f
     robot = peer_factory(hb_period_s=0.05)
     tlog = tmp_path / "m.tlog"
     env = dict(os.environ, PYTHONPATH=str(REPO / "host"))
-    p = subprocess.Popen([sys.executable, "-m", "sur", "monitor", "--port", robot.path, "--tlog", str(tlog)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    # -X faulthandler: if it ever does not end, SIGABRT makes it print where it is (it once
+    # did not within 10 s during a full run on a loaded machine, and never alone)
+    p = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "sur", "monitor", "--port", robot.path,
+                          "--tlog", str(tlog)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         first = p.stdout.readline()  # the first refresh: the monitor is running
         second = p.stdout.readline()  # a second later, with heartbeats seen
         p.send_signal(signal.SIGINT)
-        out, err = p.communicate(timeout=10)
+        try:
+            out, err = p.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            p.send_signal(signal.SIGABRT)
+            out, err = p.communicate(timeout=10)
+            raise AssertionError(f"the monitor did not end 20 s after SIGINT; where it was:\n{err}")
     finally:
         p.kill()
     assert p.returncode == 0
