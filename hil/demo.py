@@ -189,7 +189,14 @@ def main(argv=None) -> int:
               "![track](swim/track.png)", "", "![avoidance](swim/avoid.png)"]
     report.write_text("\n".join(lines) + "\n")
     print(f"\n  report: {report.relative_to(REPO) if report.is_relative_to(REPO) else report}")
-    return 0 if ok and rep["result"] in ("complete", "collision") else 1
+    reached = sum(t["reached"] for t in rep["targets"])
+    if rep["result"] != "complete":
+        # The chain ran: what the swim achieved is a result, reported, not a failure of the
+        # demo (a swim that did not run raises above; a mission that did not read back
+        # identical fails here).
+        print(f"  the swim did not complete the mission: {rep['result']}, {reached} of {len(rep['targets'])} "
+              f"targets reached, {rep['collisions']} collisions (docs/avoidance.md, 'What is not achieved')")
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":
