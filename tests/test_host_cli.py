@@ -614,16 +614,21 @@ def test_stop_disarm_disarms_even_when_the_hold_is_refused(capsys, peer_factory)
     assert rc == 7 and err == "sur: robot refused MAV_CMD_DO_PAUSE_CONTINUE: MAV_RESULT_DENIED\n"
 
 
-def test_monitor_ends_on_ctrl_c_with_exit_0_and_a_complete_tlog(tmp_path, peer_factory):
+@pytest.mark.parametrize("sigint", ["default", "ignored"])
+def test_monitor_ends_on_ctrl_c_with_exit_0_and_a_complete_tlog(tmp_path, peer_factory, sigint):
+    """Also when started with SIGINT ignored (a script's background job; in the full suite
+    something leaves the pytest process so, and a child inherits it): Python then leaves
+    SIGINT ignored, and the monitor used to run on until killed."""
     import signal
 
     robot = peer_factory(hb_period_s=0.05)
     tlog = tmp_path / "m.tlog"
     env = dict(os.environ, PYTHONPATH=str(REPO / "host"))
-    # -X faulthandler: if it ever does not end, SIGABRT makes it print where it is (it once
-    # did not within 10 s during a full run on a loaded machine, and never alone)
+    disposition = signal.SIG_IGN if sigint == "ignored" else signal.SIG_DFL
+    # -X faulthandler: should it not end, SIGABRT makes it print where it is
     p = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "sur", "monitor", "--port", robot.path,
-                          "--tlog", str(tlog)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                          "--tlog", str(tlog)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, disposition))
     try:
         first = p.stdout.readline()  # the first refresh: the monitor is running
         second = p.stdout.readline()  # a second later, with heartbeats seen

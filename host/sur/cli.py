@@ -29,8 +29,10 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import signal
 import sys
 import tempfile
+import threading
 
 from . import command, keys, mission, monitor, wpl
 from .errors import InputFileError, LinkTimeout, SurError, UsageError
@@ -325,6 +327,11 @@ def do_monitor(args, session: Session) -> int:
             sys.stdout.write(st.line(now) + "\n")
         sys.stdout.flush()
 
+    # Ctrl-C (SIGINT) is how the monitor ends: started with SIGINT ignored (a script's
+    # background job, some IDEs and test runners), Python would leave it ignored and nothing
+    # but SIGKILL would stop it.
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         monitor.watch(link, state, duration_s=args.duration, refresh_s=0.5 if tty else 1.0, on_refresh=show)
     except KeyboardInterrupt:
