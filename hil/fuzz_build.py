@@ -75,20 +75,23 @@ def build(name: str, force: bool = False) -> Path:
     BIN.mkdir(parents=True, exist_ok=True)
     incs = [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}", f"-I{native_build.PARTS}",
             "-isystem", str(GEN / "c"), "-isystem", str(GEN / "c" / "sur")]
-    objdir = OUT / "obj" / name
-    objdir.mkdir(parents=True, exist_ok=True)
+    newest = max(p.stat().st_mtime for p in _inputs(name))
     objs = []
     for src in native_build.sources() + [FUZZ_SRC / f"fuzz_{name}.c"]:
         # Coverage feedback from the code under test only: the simulated port and parts
         # (the event loop runs on every byte and tick) get the sanitizers but no coverage
-        # instrumentation, which made up more than half of the run time.
+        # instrumentation, which made up more than half of the run time. The core's objects
+        # are the same for every harness: compiled once, into obj/.
         san = SAN_PORT if _is_port(src) else SAN_CORE
-        obj = objdir / f"{src.stem}.o"
+        obj = OUT / "obj" / f"{src.stem}.o"
+        objs.append(str(obj))
+        if not force and obj.exists() and obj.stat().st_mtime >= newest:
+            continue
+        obj.parent.mkdir(parents=True, exist_ok=True)
         cmd = [clang(), *strict_flags(), *OPT, *san, *incs, "-c", str(src), "-o", str(obj)]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             raise FuzzBuildError(f"building {obj.name} failed:\n{' '.join(cmd)}\n{res.stderr}")
-        objs.append(str(obj))
     cmd = [clang(), *SAN_LINK, *objs, "-o", str(out), "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:

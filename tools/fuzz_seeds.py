@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from hil.fuzz_replay import encode_framed, encode_raw  # noqa: E402
+from hil.sensors import ms5837  # noqa: E402
 from hil.backends.native import NativeSim  # noqa: E402
 from hil.simgcs import SimGcs, mavlink, pool_points  # noqa: E402
 
@@ -144,20 +145,10 @@ def jy901_packets(n: int = 30, seed: int = 6) -> list[tuple[float, bytes]]:
     return sends
 
 
-#: the datasheet's PROM (hil/parts/ms5837_slave.c, CRC-4 in word 0) and raw conversions
-DATASHEET_PROM = (0x0C << 5, 34982, 36352, 20328, 22354, 26646, 26146)
+#: the datasheet's raw conversions (SENSORS.md's worked example, hil/parts/ms5837_slave.c),
+#: and its PROM's version bits as the slave model has them
 DATASHEET_D1, DATASHEET_D2 = 4958179, 6815414
-
-
-def _crc4(words) -> int:
-    n = list(words[:7]) + [0]
-    n[0] &= 0x0FFF
-    rem = 0
-    for i in range(16):
-        rem ^= (n[i >> 1] & 0xFF) if i & 1 else (n[i >> 1] >> 8)
-        for _ in range(8):
-            rem = (((rem << 1) ^ 0x3000) if rem & 0x8000 else (rem << 1)) & 0xFFFF
-    return (rem >> 12) & 0xF
+SLAVE_VERSION = 0x0C
 
 
 MS5837_SAMPLES = 12
@@ -170,8 +161,7 @@ def ms5837_sample(k: int, d1: int = DATASHEET_D1, d2: int = DATASHEET_D2) -> tup
 
 def ms5837_scripts() -> list[bytes]:
     """TWI scripts: [ack][read bytes] per transaction, in the driver's order."""
-    prom = list(DATASHEET_PROM)
-    prom[0] |= _crc4(prom) << 12
+    prom = ms5837.prom_words(version=SLAVE_VERSION)[:7]  # CRC-4 in word 0
 
     def session(prom_words, d1=DATASHEET_D1, d2=DATASHEET_D2, samples=MS5837_SAMPLES) -> bytearray:
         out = bytearray([0])  # reset

@@ -25,7 +25,7 @@ void ctl_configure(ctl_t *c, const params_t *p)
         l[i]->i_max = 0.5f * lim;
         l[i]->out_max = lim;
     }
-    c->mix.t_max_n = tmax;
+    mix_set_tmax(&c->mix, tmax);
     c->nav_cfg = (nav_cfg_t){.m_eff_kg = par(p, PARAM_NAV_M_EFF), .k_lin = par(p, PARAM_NAV_K_LIN),
                              .k_quad = par(p, PARAM_NAV_K_QUAD), .yaw0_w_rad = par(p, PARAM_NAV_YAW0),
                              .depth_ofs_m = par(p, PARAM_DEPTH_OFS), .dr_err = par(p, PARAM_NAV_DR_ERR),

@@ -4,13 +4,6 @@
 /* atan2(y, x) to within 0.0038 rad (0.22 degrees; a servo's 1 us is 0.18 degrees), in about
  * a fifth of avr-libc's atan2f: atan(z) ~ z (pi/4 + 0.273 (1 - |z|)) on |z| <= 1, the rest by
  * symmetry. 0 for (0, 0). */
-static inline __attribute__((always_inline)) uint32_t f_bits(float x)
-{
-    union { float f; uint32_t u; } v;
-    v.f = x;
-    return v.u;
-}
-
 /* The comparisons are on the bits (the soft-float ones cost ~50 cycles each): for
  * magnitudes (sign clear) the bits order as the values do, == 0 is bits 0, and x < 0 is the
  * sign set on a non-zero magnitude; a NaN argument gives a NaN either way. */

@@ -7,13 +7,20 @@
 #include <stdint.h>
 
 #define f_isnan(x) __builtin_isnan(x)
-/* Finite: the exponent bits are not all ones. A bit test (a few cycles): on the AVR the
- * builtin becomes two soft-float comparisons (~110 cycles), and the 50 Hz step makes ~40. */
-static inline __attribute__((always_inline)) bool f_isfinite_bits(float x)
+/* A float's bits (IEEE 754 single): tests on them cost a few cycles where the soft-float
+ * comparisons cost ~50 each. */
+static inline __attribute__((always_inline)) uint32_t f_bits(float x)
 {
     union { float f; uint32_t u; } v;
     v.f = x;
-    return (v.u & 0x7F800000UL) != 0x7F800000UL;
+    return v.u;
+}
+
+/* Finite: the exponent bits are not all ones. On the AVR the builtin becomes two soft-float
+ * comparisons (~110 cycles), and the 50 Hz step makes ~40. */
+static inline __attribute__((always_inline)) bool f_isfinite_bits(float x)
+{
+    return (f_bits(x) & 0x7F800000UL) != 0x7F800000UL;
 }
 #define f_isfinite(x) f_isfinite_bits(x)
 #define F_NAN __builtin_nanf("")

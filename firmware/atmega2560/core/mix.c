@@ -65,10 +65,17 @@ static F_NOINLINE void group(mix_t *x)
     }
 }
 
+void mix_set_tmax(mix_t *x, float t_max_n)
+{
+    x->t_max_n = t_max_n;
+    x->c_tmax2 = t_max_n * t_max_n;
+    x->c_us_per_n = t_max_n > 0.0f ? 1000.0f / t_max_n : 0.0f;
+}
+
 int mix_init(mix_t *x, float t_max_n)
 {
     memset(x, 0, sizeof *x);
-    x->t_max_n = t_max_n;
+    mix_set_tmax(x, t_max_n);
     for (uint8_t i = 0; i < MIX_UNITS; i++) {
         x->alpha_rad[i] = PI_F / 2.0f;
     }
@@ -216,11 +223,6 @@ void mix_update(mix_t *x, const float wrench[MIX_AXES], uint16_t pulse_us[2u * M
         if (t2[i] > worst) {
             worst = t2[i];
         }
-    }
-    if (x->t_max_n != x->c_tmax) { /* a new T_max: its square and the motors' us per N, once */
-        x->c_tmax = x->t_max_n;
-        x->c_tmax2 = x->t_max_n * x->t_max_n;
-        x->c_us_per_n = x->t_max_n > 0.0f ? 1000.0f / x->t_max_n : 0.0f;
     }
     float scale = 1.0f;
     bool scaled = worst > x->c_tmax2; /* else the unit forces stay as they are (a factor 1) */

@@ -44,7 +44,7 @@ typedef struct {
     float nz_val[2u * MIX_UNITS * MIX_AXES];
     uint8_t nz_row[2u * MIX_UNITS * MIX_AXES], nz_end[MIX_AXES], nz_gend[MIX_AXES];
     float t_max_n;
-    float c_tmax, c_tmax2, c_us_per_n; /* t_max_n's square and 1000 us / t_max_n, for the t_max_n they were made of */
+    float c_tmax2, c_us_per_n; /* t_max_n's square and 1000 us / t_max_n (mix_set_tmax) */
     float alpha_rad[MIX_UNITS];        /* last servo angle of each unit */
     /* results of the last mix_update */
     float thrust_n[MIX_UNITS];
@@ -55,6 +55,9 @@ typedef struct {
 /* Builds B from the frame table and its pseudo-inverse. Returns 0, or -1 when B B^T is
  * singular (a broken frame table). */
 int mix_init(mix_t *x, float t_max_n);
+
+/* Sets T_max and what the step derives from it (its square, the motors' us per N). */
+void mix_set_tmax(mix_t *x, float t_max_n);
 
 /* The frame table (for tests and telemetry). */
 void mix_frame(uint8_t i, mix_unit_t *u);
