@@ -1,5 +1,5 @@
-"""The firmware core's pure modules (JY901 parser, MS5837 arithmetic, PID, mixer, avoidance) through
-cffi, for unit and property tests: the same objects as the native build (its static library
+"""The firmware core's pure modules (JY901 parser, MS5837 arithmetic, PID, mixer, avoidance, dead
+reckoning) through cffi, for unit and property tests: the same objects as the native build (its static library
 build/native/libsurfw.a, the core compiled with the robot's warning flags), called directly.
 
     units = load()
@@ -93,6 +93,29 @@ void avoid_init(avoid_t *a);
 bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,
                   float ty, float tz, float depth_des, uint32_t now_ms, float dt_s);
 void obst_init(obst_table_t *t);
+
+typedef struct {
+    float m_eff_kg, k_lin, k_quad, tau_thrust_s, yaw0_w_rad, dr_err, dr_err0, depth_ofs_m, z_sigma_m;
+    float inv_m_eff, lag_gain;
+} nav_cfg_t;
+typedef struct {
+    float roll, pitch, yaw;
+    float rate[3];
+    float x, y, z;
+    float u, v;
+    float vx, vy, vz;
+    float path_m;
+    float sigma_h_m, sigma_z_m;
+    float wall_c[2];
+    uint8_t wall, wall_out;
+    bool have_att, have_depth, have_acc;
+    ...;
+} nav_t;
+void nav_init(nav_t *n);
+void nav_reset_origin(nav_t *n, const nav_cfg_t *c);
+void nav_attitude(nav_t *n, const nav_cfg_t *c, const float euler_rad[3], const float rate_rps[3]);
+void nav_accel(nav_t *n, const float acc_b[3]);
+void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float fz[4], const float b[3][8], float dt_s);
 """
 
 _mod = None
@@ -116,7 +139,7 @@ def load():
         ffi.cdef(CDEF)
         core = native_build.FW / "core"
         ffi.set_source(name, '#include "jy901.h"\n#include "ms5837.h"\n#include "pid.h"\n#include "mix.h"\n'
-                             '#include "avoid.h"\n',
+                             '#include "avoid.h"\n#include "nav.h"\n',
                        include_dirs=[str(native_build.FW), str(core), str(native_build.FW / "port" / "native"),
                                      str(native_build.GEN / "c"), str(native_build.GEN / "c" / "sur")],
                        extra_objects=[str(lib)],

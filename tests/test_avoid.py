@@ -150,12 +150,14 @@ def cfg(u, mode=1, k=1.5):
     return c
 
 
-def put_obstacle(tab, i, x, y, z, vx, vy, r=0.125, hh=0.125, sv=0.0, t_ms=0, oid=0):
+def put_obstacle(tab, i, x, y, z, vx, vy, r=0.125, hh=0.125, sv=0.0, t_ms=0, oid=0, flags=None):
+    """flags: SUR_OBSTACLE_FLAGS (1 = DYNAMIC); by default DYNAMIC when it moves."""
     o = tab.o[i]
     o.p = [x, y, z]
     o.v = [vx, vy, 0.0]
     o.radius_m, o.half_height_m, o.sigma_pos_m, o.sigma_vel_mps = r, hh, 0.0, sv
     o.t_ms, o.id, o.used = t_ms, oid, True
+    o.flags = (1 if math.hypot(vx, vy) > 0.0 else 0) if flags is None else flags
 
 
 def test_tangent_times_against_a_simulated_turn(u):
@@ -257,6 +259,12 @@ def test_occupied_target_is_skipped_after_confirmation(u):
     u.lib.avoid_init(a)                             # a moving obstacle on the target: no skip
     put_obstacle(tab, 0, 2.0, 1.0, 0.2, 0.1, 0.0, oid=3)
     assert not any(u.lib.avoid_update(a, c, tab, r, 2.05, 1.0, 0.2, 0.2, k * 80, 0.08) for k in range(20))
+    # a static one (the table's DYNAMIC flag clear) whose young track's velocity is noisy,
+    # 0.06 m/s (the Figs. 32-33 cylinder's): skipped all the same
+    u.lib.avoid_init(a)
+    put_obstacle(tab, 0, 2.0, 1.0, 0.2, 0.05, -0.035, oid=3, flags=0)
+    skips = [bool(u.lib.avoid_update(a, c, tab, r, 2.05, 1.0, 0.2, 0.2, k * 80, 0.08)) for k in range(20)]
+    assert skips.index(True) == 12
 
 
 def test_modes_and_depth_relevance(u):
@@ -281,3 +289,37 @@ def test_modes_and_depth_relevance(u):
     u.lib.avoid_init(a)
     u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, 0.2, 0.2, 0, 0.08)
     assert (a.state, a.active) == (0, False)
+
+
+def test_an_old_entry_swells_at_most_by_the_cap_and_one_outside_the_pool_is_no_obstacle(u):
+    """The Figs. 32-33 run's failure: a track born while the view swept (sigma_v 0.14 m/s)
+    kept 15 s out of view; its zone grew by sigma_v x age to 2.1 m and swallowed the robot
+    2.3 m away (an emergency steering into a wall and the static S1). A moving obstacle's
+    growth is capped at AVOID_INFL_MAX_M = 0.40 m; a static one (DYNAMIC clear) is neither
+    grown nor moved on with its noisy velocity while unseen; and a report 0.57 m (AVOID_OUT_M) or more
+    outside the work volume is no obstacle of the pool."""
+    ffi = u.ffi
+    c = cfg(u, mode=2)
+    c.x_min, c.x_max, c.y_min, c.y_max = -0.23, 2.83, -0.23, 1.83
+    r = ffi.new("avoid_robot_t *", {"x": 0.3, "y": 1.5, "z": 0.3, "des_x": 1, "des_y": 0, "des_yaw": 0,
+                                     "des_speed": 0.15})
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    zone = 0.10 + 0.27 + 0.125                        # margin + R_B + R_O
+    for flags, vx, grown in ((1, 0.0, 0.40), (0, 0.05, 0.10)):
+        put_obstacle(tab, 0, 2.6, 1.5, 0.3, vx, 0.0, sv=0.14, t_ms=0, flags=flags)  # 2.3 m ahead, 15 s old
+        tab.o[0].sigma_pos_m = 0.1
+        a = ffi.new("avoid_t *")
+        u.lib.avoid_init(a)
+        u.lib.avoid_update(a, c, tab, r, 2.5, 1.5, 0.3, 0.3, 15000, 0.08)
+        assert a.state == 2 and a.active, flags       # avoiding (immediate mode), not an emergency
+        assert a.t_zone == pytest.approx((2.3 - zone - grown) / (0.15 - vx), rel=1e-3), flags
+    # the same entry 0.6 m beyond the x_max side of the work volume: ignored
+    put_obstacle(tab, 0, 2.83 + 0.60, 1.5, 0.3, 0.0, 0.0, t_ms=15000, flags=0)
+    u.lib.avoid_init(a)
+    u.lib.avoid_update(a, c, tab, r, 2.5, 1.5, 0.3, 0.3, 15000, 0.08)
+    assert (a.state, a.active, a.t_zone) == (0, False, math.inf)
+    put_obstacle(tab, 0, 2.83 + 0.50, 1.5, 0.3, 0.0, 0.0, t_ms=15000, flags=0)  # 0.5 m: in the pool
+    u.lib.avoid_init(a)
+    u.lib.avoid_update(a, c, tab, r, 2.5, 1.5, 0.3, 0.3, 15000, 0.08)
+    assert a.active and a.t_zone < 20.0

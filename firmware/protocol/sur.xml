@@ -95,7 +95,7 @@
       <field type="float" name="vz" units="m/s">Obstacle velocity over the water, W z.</field>
       <field type="float" name="radius" units="m">Radius in the horizontal plane.</field>
       <field type="float" name="half_height" units="m">Half of the vertical extent.</field>
-      <field type="float" name="sigma_pos" units="m">1-sigma position uncertainty (the camera's and the robot's own).</field>
+      <field type="float" name="sigma_pos" units="m">1-sigma position uncertainty relative to the robot (the camera's).</field>
       <field type="float" name="sigma_vel" units="m/s">1-sigma velocity uncertainty.</field>
       <field type="uint16_t" name="age_ms" units="ms">Time since the last report of this obstacle.</field>
       <field type="uint8_t" name="id">The camera's track id.</field>

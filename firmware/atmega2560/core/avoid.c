@@ -196,16 +196,24 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
         if (!o->used) {
             continue;
         }
+        /* the time since its report moves a moving obstacle on and swells its zone; a static
+         * one (the table's DYNAMIC flag clear) stays where it was seen, as large as seen */
         float age = (float)(uint32_t)(now_ms - o->t_ms) * 0.001f;
-        if (age > OBST_KEEP_MS * 0.001f) {
+        if (!(o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
+            age = 0.0f;
+        } else if (age > OBST_KEEP_MS * 0.001f) {
             age = OBST_KEEP_MS * 0.001f;
         }
         float ea = age < AVOID_EXTRAP_S ? age : AVOID_EXTRAP_S; /* beyond it the zone grows instead */
         float ox = o->p[0] + o->v[0] * ea, oy = o->p[1] + o->v[1] * ea;
+        if (ox < c->x_min - AVOID_OUT_M || ox > c->x_max + AVOID_OUT_M || oy < c->y_min - AVOID_OUT_M
+            || oy > c->y_max + AVOID_OUT_M) {
+            continue; /* outside the pool: the camera's error (a track born while the view swept) */
+        }
         float gap = AVOID_R_B_M + o->half_height_m + c->margin_m;
         float zr = c->margin_m + AVOID_R_B_M + o->radius_m;
         /* a static obstacle on the current target: the robot cannot get there without touching */
-        if (o->v[0] * o->v[0] + o->v[1] * o->v[1] < AVOID_STATIC_MPS * AVOID_STATIC_MPS) {
+        if (!(o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
             float ex = tx - ox, ey = ty - oy, zo = AVOID_R_B_M + o->radius_m;
             float rx = tx - r->x, ry = ty - r->y; /* checked from near: the camera sees it well */
             if (ex * ex + ey * ey < zo * zo && f_abs(tz - o->p[2]) < gap - c->margin_m
@@ -219,8 +227,12 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
                        * when the obstacle is passed, not when the robot is over it) */
         }
         avoid_geo_t *gi = &g[i];
-        *gi = (avoid_geo_t){.px = ox - r->x, .py = oy - r->y, .ox = o->v[0], .oy = o->v[1],
-                      .r = zr + o->sigma_pos_m + o->sigma_vel_mps * age, .rv = c->k_sigma * o->sigma_vel_mps};
+        float infl = o->sigma_pos_m + o->sigma_vel_mps * age;
+        if (infl > AVOID_INFL_MAX_M) {
+            infl = AVOID_INFL_MAX_M;
+        }
+        *gi = (avoid_geo_t){.px = ox - r->x, .py = oy - r->y, .ox = o->v[0], .oy = o->v[1], .r = zr + infl,
+                      .rv = c->k_sigma * o->sigma_vel_mps};
         prepare(gi);
         if (gi->p2 < near_p2) {
             near_p2 = gi->p2;

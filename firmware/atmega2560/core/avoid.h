@@ -43,7 +43,8 @@
  * R_B + half height + R_T inside the work volume, when that takes less time at the dive rate
  * AVOID_V_DIVE than the shorter turn and less than the time to the zone (cylinders from the
  * surface to the floor never allow it).
- * Occupied target: a static obstacle (speed below AVOID_STATIC_MPS) whose expanded zone
+ * Occupied target: a static obstacle (the table's DYNAMIC flag clear: a young track's
+ * velocity noise is above any fixed speed threshold) whose expanded zone
  * holds the current target, seen so for AVOID_SKIP_S from within AVOID_SKIP_RANGE_M of the
  * target: the target is skipped.
  *
@@ -61,9 +62,12 @@
 #define AVOID_R_B_M 0.27f        /* the robot's collision radius (DESIGN.md) */
 #define AVOID_MARGIN_M 0.10f     /* R_T, the zone's margin beyond both radii (the paper's R_T) */
 #define AVOID_HOLD_S 1.0f        /* the end condition holds this long before the track is rejoined */
+#define AVOID_OUT_M 0.57f        /* an obstacle this far outside the work volume is outside the pool
+                                  * (its walls are at least R_B beyond it; R_B and 0.3 m of error) */
+#define AVOID_INFL_MAX_M 0.40f   /* the zone's growth with sigma and age at most (else an old entry's
+                                  * zone swallows the robot: an emergency metres away) */
 #define AVOID_HORIZON_S 20.0f    /* beyond this time to the zone an obstacle is safe */
 #define AVOID_V_DIVE 0.10f       /* m/s, the rate of a depth change */
-#define AVOID_STATIC_MPS 0.03f   /* slower than this an obstacle counts as static */
 #define AVOID_SKIP_S 1.0f        /* an occupied target is confirmed for this long */
 #define AVOID_SKIP_RANGE_M 1.2f  /* ... from within this distance of it */
 #define AVOID_LOOK_S 2.0f        /* a candidate velocity must keep the robot in the volume this long */

@@ -3,10 +3,17 @@
 #include "mav.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 #include "fmath.h"
 
 static float par(const params_t *p, param_id_t id) { return params_get(p, id); }
+
+/* ctl_configure copies runs of parameters into runs of config fields */
+typedef char nav_cfg_order[(PARAM_NAV_DR_ERR0 == PARAM_NAV_M_EFF + 6
+                            && offsetof(nav_cfg_t, dr_err0) == offsetof(nav_cfg_t, m_eff_kg) + 6u * sizeof(float)) ? 1 : -1];
+typedef char wv_order[(PARAM_WV_Z_MAX == PARAM_WV_X_MIN + 5
+                       && offsetof(avoid_cfg_t, z_max) == offsetof(avoid_cfg_t, x_min) + 5u * sizeof(float)) ? 1 : -1];
 
 void ctl_configure(ctl_t *c, const params_t *p)
 {
@@ -26,22 +33,27 @@ void ctl_configure(ctl_t *c, const params_t *p)
         l[i]->out_max = lim;
     }
     mix_set_tmax(&c->mix, tmax);
-    c->nav_cfg = (nav_cfg_t){.m_eff_kg = par(p, PARAM_NAV_M_EFF), .k_lin = par(p, PARAM_NAV_K_LIN),
-                             .k_quad = par(p, PARAM_NAV_K_QUAD), .yaw0_w_rad = par(p, PARAM_NAV_YAW0),
-                             .depth_ofs_m = par(p, PARAM_DEPTH_OFS), .dr_err = par(p, PARAM_NAV_DR_ERR),
-                             .dr_err0 = par(p, PARAM_NAV_DR_ERR0), .z_sigma_m = 0.005f,
-                             .tau_thrust_s = par(p, PARAM_NAV_TAU_T)};
+    float *nc = &c->nav_cfg.m_eff_kg; /* m_eff .. dr_err0: the params' order */
+    for (uint8_t i = 0; i < 7u; i++) {
+        nc[i] = par(p, (param_id_t)(PARAM_NAV_M_EFF + i));
+    }
+    c->nav_cfg.depth_ofs_m = par(p, PARAM_DEPTH_OFS);
+    c->nav_cfg.z_sigma_m = 0.005f;
     const float dt = 1.0f / (float)CTL_TICK_HZ;
     c->nav_cfg.inv_m_eff = 1.0f / c->nav_cfg.m_eff_kg;
     c->nav_cfg.lag_gain = c->nav_cfg.tau_thrust_s > 0.0f ? dt / (c->nav_cfg.tau_thrust_s + dt) : 1.0f;
+    c->guide_cfg = (guide_cfg_t){.cruise_mps = par(p, PARAM_CRUISE_SPD), .slow_r_m = par(p, PARAM_GUIDE_SLOW_R),
+                                 .v_min_mps = par(p, PARAM_GUIDE_V_MIN), .rot_rate_rps = par(p, PARAM_GUIDE_ROT),
+                                 .turn_err_rad = par(p, PARAM_GUIDE_TURN), .acc_min = par(p, PARAM_GUIDE_ACC_MIN)};
     /* an escape must keep the centre in the work volume (the lab sets it inside the walls) */
     c->avoid_cfg = (avoid_cfg_t){.mode = (uint8_t)par(p, PARAM_AVOID_MODE), .k_timing = par(p, PARAM_AVOID_K),
                                  .k_sigma = par(p, PARAM_AVOID_KSIG), .margin_m = AVOID_MARGIN_M,
                                  .w_max = par(p, PARAM_AVOID_W_MAX), .a_max = par(p, PARAM_AVOID_A_MAX),
-                                 .hold_s = AVOID_HOLD_S, .speed_mps = par(p, PARAM_CRUISE_SPD),
-                                 .x_min = par(p, PARAM_WV_X_MIN), .x_max = par(p, PARAM_WV_X_MAX),
-                                 .y_min = par(p, PARAM_WV_Y_MIN), .y_max = par(p, PARAM_WV_Y_MAX),
-                                 .z_min = par(p, PARAM_WV_Z_MIN), .z_max = par(p, PARAM_WV_Z_MAX)};
+                                 .hold_s = AVOID_HOLD_S, .speed_mps = par(p, PARAM_CRUISE_SPD)};
+    float *wv = &c->avoid_cfg.x_min; /* x_min .. z_max: the params' order */
+    for (uint8_t i = 0; i < 6u; i++) {
+        wv[i] = par(p, (param_id_t)(PARAM_WV_X_MIN + i));
+    }
 }
 
 void ctl_init(ctl_t *c, const params_t *p, uint32_t now_ms)
@@ -122,7 +134,7 @@ static int sat_of(const mix_t *m, uint8_t axis)
 
 /* Every 4th step (12.5 Hz) asks for an avoidance update, which app_poll runs between steps
  * (ctl_avoid); each step applies its present commands while it manoeuvres. */
-static void avoid_apply(ctl_t *c, const params_t *p)
+static void avoid_apply(ctl_t *c)
 {
     guide_t *g = &c->guide;
     if (g->phase != GUIDE_GOTO) {
@@ -136,8 +148,8 @@ static void avoid_apply(ctl_t *c, const params_t *p)
         g->depth_sp = c->avoid.depth_cmd;
         /* the guidance's speed law, but never below half speed: a robot that stops to turn
          * lets an obstacle that comes at it close in */
-        float k = guide_turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), par(p, PARAM_GUIDE_TURN));
-        g->surge_sp = par(p, PARAM_CRUISE_SPD) * (k > 0.5f ? k : 0.5f);
+        float k = guide_turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), c->guide_cfg.turn_err_rad);
+        g->surge_sp = c->guide_cfg.cruise_mps * (k > 0.5f ? k : 0.5f);
     }
 }
 
@@ -193,6 +205,9 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
     if (s->imu_new & JY901_GOT_ANGLE) {
         nav_attitude(&c->nav, &c->nav_cfg, s->imu.euler_rad, s->imu.rate_rps);
     }
+    if (s->imu_new & JY901_GOT_ACCEL) {
+        nav_accel(&c->nav, s->imu.accel_mps2);
+    }
     s->imu_new = 0;
     if (s->baro_new) {
         nav_depth(&c->nav, &c->nav_cfg, ms5837_depth_m(&s->baro, par(p, PARAM_FLUID_RHO)), 0.021f);
@@ -211,18 +226,12 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
     float surge_sp = 0.0f, yaw_sp = c->nav.yaw, depth_sp = c->nav.z;
     if (c->mode == SUR_MODE_MISSION) {
         bool finished;
-        if (guide_update(&c->guide, &(guide_cfg_t){.cruise_mps = par(p, PARAM_CRUISE_SPD),
-                                                   .slow_r_m = par(p, PARAM_GUIDE_SLOW_R),
-                                                   .v_min_mps = par(p, PARAM_GUIDE_V_MIN),
-                                                   .rot_rate_rps = par(p, PARAM_GUIDE_ROT),
-                                                   .turn_err_rad = par(p, PARAM_GUIDE_TURN),
-                                                   .acc_min = par(p, PARAM_GUIDE_ACC_MIN),
-                                                   .sigma_h_m = c->nav.sigma_h_m},
-                         c->nav.x, c->nav.y, c->nav.z, c->nav.yaw, dt_s, &finished)) {
+        c->guide_cfg.sigma_h_m = c->nav.sigma_h_m;
+        if (guide_update(&c->guide, &c->guide_cfg, c->nav.x, c->nav.y, c->nav.z, c->nav.yaw, dt_s, &finished)) {
             c->reached_seq = c->seq;
             ev |= CTL_EV_REACHED;
         }
-        avoid_apply(c, p);
+        avoid_apply(c);
         if (finished) {
             ev |= CTL_EV_DONE; /* the app gives the next item or ends the mission */
         }

@@ -37,6 +37,7 @@ typedef struct {
     sense_t sense;
     nav_t nav;
     nav_cfg_t nav_cfg;
+    guide_cfg_t guide_cfg;   /* the guidance's parameters (sigma_h set each step) */
     guide_t guide;
     avoid_t avoid;
     avoid_cfg_t avoid_cfg;

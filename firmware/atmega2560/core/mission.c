@@ -47,12 +47,17 @@ static bool global_frame(uint8_t f)
         || f == MAV_FRAME_GLOBAL_TERRAIN_ALT_INT;
 }
 
-/* True when the position (x, y in 0.1 mm, z in m) lies in the work volume. */
+/* True when v (0.1 mm) lies in the work volume along axis 0 (x), 1 (y) or 2 (z). */
+F_NOINLINE static bool in_wv(const params_t *p, uint8_t axis, int32_t v)
+{
+    param_id_t lo = (param_id_t)(PARAM_WV_X_MIN + 2u * axis);
+    return v >= e4(params_get(p, lo)) && v <= e4(params_get(p, (param_id_t)(lo + 1)));
+}
+
+/* True when the position (x, y, z in 0.1 mm) lies in the work volume. */
 bool mission_in_volume(const params_t *p, int32_t x_e4, int32_t y_e4, int32_t z_e4)
 {
-    return x_e4 >= e4(params_get(p, PARAM_WV_X_MIN)) && x_e4 <= e4(params_get(p, PARAM_WV_X_MAX))
-        && y_e4 >= e4(params_get(p, PARAM_WV_Y_MIN)) && y_e4 <= e4(params_get(p, PARAM_WV_Y_MAX))
-        && z_e4 >= e4(params_get(p, PARAM_WV_Z_MIN)) && z_e4 <= e4(params_get(p, PARAM_WV_Z_MAX));
+    return in_wv(p, 0, x_e4) && in_wv(p, 1, y_e4) && in_wv(p, 2, z_e4);
 }
 
 static uint8_t validate(const rx_item_t *r, const params_t *p, mstore_item_t *out)
@@ -81,17 +86,17 @@ static uint8_t validate(const rx_item_t *r, const params_t *p, mstore_item_t *ou
     if (!f_isnan(r->p4) && r->p4 != 0.0f) {
         return MAV_MISSION_INVALID_PARAM4; /* yaw at the waypoint: not supported */
     }
-    if (!r->x_ok || r->x_e4 < e4(params_get(p, PARAM_WV_X_MIN)) || r->x_e4 > e4(params_get(p, PARAM_WV_X_MAX))) {
+    if (!r->x_ok || !in_wv(p, 0, r->x_e4)) {
         return MAV_MISSION_INVALID_PARAM5_X;
     }
-    if (!r->y_ok || r->y_e4 < e4(params_get(p, PARAM_WV_Y_MIN)) || r->y_e4 > e4(params_get(p, PARAM_WV_Y_MAX))) {
+    if (!r->y_ok || !in_wv(p, 1, r->y_e4)) {
         return MAV_MISSION_INVALID_PARAM6_Y;
     }
     if (!f_isfinite(r->z) || f_abs(r->z) > 800.0f) {
         return MAV_MISSION_INVALID_PARAM7;
     }
     int32_t z = e4(r->z);
-    if (z < e4(params_get(p, PARAM_WV_Z_MIN)) || z > e4(params_get(p, PARAM_WV_Z_MAX))) {
+    if (!in_wv(p, 2, z)) {
         return MAV_MISSION_INVALID_PARAM7;
     }
     out->x_e4 = r->x_e4;

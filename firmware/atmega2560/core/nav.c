@@ -21,6 +21,16 @@ void nav_reset_origin(nav_t *n, const nav_cfg_t *c)
     n->yaw_imu_ref = n->yaw - c->yaw0_w_rad + n->yaw_imu_ref; /* the IMU's yaw now */
     n->yaw = c->yaw0_w_rad;
     n->sigma_h_m = c->dr_err0;
+    n->wall = 0;
+}
+
+void nav_accel(nav_t *n, const float a[3])
+{
+    if (f_isfinite(a[0]) && f_isfinite(a[1])) {
+        n->acc_b[0] = a[0];
+        n->acc_b[1] = a[1];
+        n->have_acc = true;
+    }
 }
 
 void nav_attitude(nav_t *n, const nav_cfg_t *c, const float e[3], const float r[3])
@@ -87,16 +97,49 @@ void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float 
      * and sway while the momentum stays in the water's frame (u' += r v, v' -= r u). */
     float r = n->rate[2];
     float k = c->k_lin + c->k_quad * sqrtf(n->u * n->u + n->v * n->v);
-    float du = (n->fx_n - k * n->u) * c->inv_m_eff + r * n->v;
-    float dv = (n->fy_n - k * n->v) * c->inv_m_eff - r * n->u;
+    float ax = (n->fx_n - k * n->u) * c->inv_m_eff, ay = (n->fy_n - k * n->v) * c->inv_m_eff;
+    float du = ax + r * n->v, dv = ay - r * n->u;
     n->u += du * dt_s;
     n->v += dv * dt_s;
     float sy, cy;
     f_sincos(n->yaw, &sy, &cy);
-    n->vx = n->u * cy - n->v * sy;
-    n->vy = n->u * sy + n->v * cy;
-    n->x += n->vx * dt_s;
-    n->y += n->vy * dt_s;
+    if (n->have_acc) {
+        /* the accelerometer's horizontal acceleration (specific force less gravity's share
+         * through pitch and roll, small angles) against the model's, in W */
+        n->have_acc = false;
+        float ex = n->acc_b[0] - NAV_G * th - ax, ey = n->acc_b[1] + NAV_G * ph - ay;
+        float wx = ex * cy - ey * sy, wy = ex * sy + ey * cy;
+        if (f_abs(wx) + f_abs(wy) > NAV_CONTACT_A) {
+            /* a bump: its direction snapped to the nearest wall's normal */
+            uint8_t w = f_abs(wy) > f_abs(wx), m = (uint8_t)(1u << w);
+            n->wall |= m;
+            n->wall_out = (uint8_t)((w ? wy : wx) > 0.0f ? n->wall_out | m : n->wall_out & ~m);
+            n->wall_c[w] = w ? n->y : n->x;
+        }
+    }
+    float vw[2] = {n->u * cy - n->v * sy, n->u * sy + n->v * cy};
+    for (uint8_t a = 0; a < 2u; a++) {
+        uint8_t m = (uint8_t)(1u << a);
+        float vn = vw[a];
+        if ((n->wall & m) && ((n->wall_out & m) ? vn < 0.0f : vn > 0.0f)) {
+            /* no speed into the wall (pressed against it, or sliding along it): the body
+             * velocity less its part along the wall's normal, (cy, -sy) for x, (sy, cy) for y */
+            vw[a] = 0.0f;
+            n->u -= vn * (a ? sy : cy);
+            n->v -= vn * (a ? cy : -sy);
+        }
+    }
+    n->vx = vw[0];
+    n->vy = vw[1];
+    n->x += vw[0] * dt_s;
+    n->y += vw[1] * dt_s;
+    for (uint8_t a = 0; a < 2u; a++) {
+        uint8_t m = (uint8_t)(1u << a);
+        float off = (a ? n->y : n->x) - n->wall_c[a];
+        if ((n->wall_out & m) ? off > NAV_CONTACT_OFF_M : off < -NAV_CONTACT_OFF_M) {
+            n->wall &= (uint8_t)~m;
+        }
+    }
     n->path_m += (f_abs(n->u) + f_abs(n->v)) * dt_s; /* an upper bound of the path, no sqrt */
     n->sigma_h_m = c->dr_err0 + c->dr_err * n->path_m;
 }

@@ -16,6 +16,19 @@
  * and the honest figure is sigma_h = NAV_DR_ERR * path + NAV_DR_ERR0 (a parameter the lab
  * fits in the pool; the simulator's campaigns measure it). The vertical sigma is the
  * sensor's, a parameter too.
+ *
+ * Contacts: the pool's walls stop the robot while the speed model, which knows only the
+ * jets, would swim on through them (the estimate then runs off by the rest of the leg). The
+ * accelerometer sees a contact: its horizontal specific force, gravity removed with roll
+ * and pitch, departs from the model's acceleration by more than NAV_CONTACT_A (|ex| + |ey|
+ * in W: a bump on a wall gives 0.6-3 m/s^2, the model's error while swimming < 0.1, the
+ * sensor's noise with the attitude's 0.2 deg error ~0.04 per axis). The departure's
+ * direction, snapped to the nearest axis (W's axes run along the pool's walls, DESIGN.md),
+ * is the wall's normal: the estimate's speed into the wall is dropped (the robot pressed
+ * against it, or sliding along it) until the estimate is NAV_CONTACT_OFF_M clear of the
+ * wall (the jets pushing it away). One wall per axis (a corner holds two); a new contact
+ * replaces its axis's. The bump's impulse itself is not integrated: it takes off the speed
+ * into the wall, which is what is dropped.
  */
 #ifndef SUR_NAV_H
 #define SUR_NAV_H
@@ -24,12 +37,14 @@
 #include <stdint.h>
 
 typedef struct {
+    /* the first seven in the parameters' order, PARAM_NAV_M_EFF .. PARAM_NAV_DR_ERR0 */
     float m_eff_kg;     /* mass plus added mass */
     float k_lin, k_quad; /* drag: N/(m/s), N/(m/s)^2 */
-    float yaw0_w_rad;   /* NAV_YAW0 */
-    float depth_ofs_m;  /* DEPTH_OFS */
-    float dr_err, dr_err0, z_sigma_m;
     float tau_thrust_s; /* NAV_TAU_T: the jets' force follows the command with this lag */
+    float yaw0_w_rad;   /* NAV_YAW0 */
+    float dr_err, dr_err0;
+    float depth_ofs_m;  /* DEPTH_OFS */
+    float z_sigma_m;
     float inv_m_eff;      /* 1 / m_eff_kg, kept by the owner of the config (no divides per step) */
     float lag_gain;       /* dt / (tau_thrust + dt) for the step's dt */
 } nav_cfg_t;
@@ -46,8 +61,16 @@ typedef struct {
     float z_last;             /* for vz */
     float fx_n, fy_n;         /* the body force the speed model is driven by (heading frame) */
     float f_body[3];          /* the jets' body force as it really is (the command, lagged) */
-    bool have_att, have_depth;
+    float acc_b[2];           /* the accelerometer's body x, y specific force, m/s^2 */
+    float wall_c[2];          /* the walls met last along x and y: at wall_c[axis] ... */
+    uint8_t wall;             /* ... while bit axis is set, ... */
+    uint8_t wall_out;         /* ... with the pool on its + side (bit set) or - side */
+    bool have_att, have_depth, have_acc;
 } nav_t;
+
+#define NAV_G 9.80665f         /* m/s^2 */
+#define NAV_CONTACT_A 0.4f      /* m/s^2: |ex| + |ey| (measured less modelled) above this is a contact */
+#define NAV_CONTACT_OFF_M 0.05f /* a contact holds until the estimate is this far clear of its plane */
 
 void nav_init(nav_t *n);
 
@@ -56,6 +79,9 @@ void nav_reset_origin(nav_t *n, const nav_cfg_t *c);
 
 /* New IMU attitude (body Euler angles, IMU yaw) and rates. */
 void nav_attitude(nav_t *n, const nav_cfg_t *c, const float euler_rad[3], const float rate_rps[3]);
+
+/* New accelerometer sample: specific force in B, m/s^2 (JY901). */
+void nav_accel(nav_t *n, const float acc_b[3]);
 
 /* New sensor depth, m. */
 void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s);

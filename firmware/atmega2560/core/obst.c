@@ -134,7 +134,10 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
     }
     slot->radius_m = r->radius;
     slot->half_height_m = r->half_height;
-    slot->sigma_pos_m = r->sigma_pos + n->sigma_h_m;
+    /* the camera's sigma alone: a report is relative to the robot and turned into W with the
+     * robot's estimated pose, so the dead reckoning's error moves robot and obstacle alike
+     * (what drifts after the report is the zone's growth with age, avoid.c) */
+    slot->sigma_pos_m = r->sigma_pos;
     slot->sigma_vel_mps = r->sigma_vel;
     slot->t_ms = r->time_boot_ms;
     slot->id = r->id;
