@@ -9,20 +9,53 @@
 # The assumption behind range: a monocular blob gives a direction and an apparent size, not
 # both range and size. Each colour class has a known physical size (config.CLASSES, which the
 # lab measures), and range is the distance at which that size gives the blob's apparent size:
-# - sphere of radius R: the blob's solid angle Omega (pixels x cos^3(theta) / f^2 at the
-#   centroid's off-axis angle theta) is a spherical cap of half-angle a with
-#   cos a = 1 - Omega / (2 pi); centre distance d = R / sin a, along the centroid's ray.
-# - hemisphere (flat face up): the blob is the lower half of the sphere's disc: Omega doubled,
-#   and the flat face lies at the blob's top row; the reported centre is that of its vertical
-#   extent, half_height below the face.
+# - sphere of radius R: its silhouette is the ellipse that the cone of half-angle a around
+#   the centre's direction (theta off the optical axis) cuts from the image plane; its area
+#   (pixels / f^2) is pi S sqrt(1 - S) / (cos^2 theta - S)^1.5 with S = sin^2 a, and its
+#   centre, the blob's centroid, lies beyond the centre's image (tan theta) at
+#   sin theta cos theta / (cos^2 theta - S). Both solved for S and theta (_sphere_area);
+#   centre distance d = R / sin a. (The flat-pixel solid angle pixels x cos^3 / f^2 at the
+#   centroid, used before, was short by ~0.75 a^2 / 2 in range: 6.6 % at 0.3 m, 2.3 % at
+#   0.5 m, and its centroid ray up to 4 deg off at 0.3 m, 20 deg off axis.)
+# - hemisphere (flat face up): the blob is the lower half of the sphere's disc: its solid
+#   angle Omega (pixels x cos^3(theta) / f^2 at the face's ray, theta off axis) doubled is a
+#   spherical cap of half-angle a, cos a = 1 - Omega / (2 pi), d = R / sin a, and the flat
+#   face lies at the blob's top row; the reported centre is that of its vertical extent,
+#   half_height below the face.
 # - vertical cylinder of radius R: the mean width of the blob's rows (pixels / h) spans an
 #   angle 2b around the centroid column; horizontal distance to the axis D = R / sin b; the
 #   vertical centre and half-height from its top and bottom rims where they are in the
 #   frame, else from one rim and the configured half-height (a full-depth cylinder: the
 #   lab enters half the pool's depth).
-# The silhouette must be whole: a blob touching the frame border (config.BORDER_PX) is
-# truncated and gives too long a range, so it is not measured (a cylinder only needs its
-# width whole: it may run off the top and bottom of the frame).
+# The silhouette must be whole for the area: a blob touching the frame border
+# (config.BORDER_PX) is truncated and its area gives too long a range (a cylinder only needs
+# its width whole: it may run off the top and bottom of the frame).
+#
+# A sphere clipped at the left or the right border only (measure_clipped): its top and bottom
+# rows inside the frame, its inner column edge (the right edge x + w when clipped on the
+# left, the left edge x when clipped on the right) its own. The silhouette is the cone of
+# half-angle a around the centre direction c (unit); every image line is a plane through
+# the lens: row v has normal (t, 0, -1), t = (v - cv)/f, column u has (s, -1, 0),
+# s = (u - cu)/f (length L = sqrt(1 + t^2) or sqrt(1 + s^2)). The cone touches such a plane
+# iff n.c = +-L sin a, the sign the side of the line the sphere lies on (below the top
+# row: -, above the bottom row: +, left of a right edge: +, right of a left edge: -). Three
+# tangencies (blob.y(), blob.y() + blob.h(), the inner edge) are linear in c / sin a = g:
+#   g0 = (b_top - b_bot) / (t_top - t_bot),  g2 = t_top g0 - b_top,  g1 = s g0 - b_col
+# with b = sign x L; |c| = 1 gives sin a = 1/|g|, so the centre is R g and its distance
+# R |g| (no trigonometry, no matrix). The pixel edges are the pixel boundaries (rays go
+# through pixel centres, so the true tangent lies within half a pixel of them). Valid only
+# when the silhouette's top and bottom points lie in the visible part (else the blob's top
+# and bottom rows are those of the cut, not tangents): the top and bottom rows' tangent
+# points (c less its component along the row's normal, projected) must lie inside the
+# frame, which also rejects slivers; with config.CLIP_MIN_W_PX / CLIP_MIN_H_PX as floors.
+# 1-sigma: each of the three edges moved by config.CLIP_EDGE_SIGMA_PX, the centre's moves
+# along the ray and across it added in quadrature (about sigma sqrt(2) / h in range, and the
+# inner edge's share, which grows off axis). Spheres only: a hemisphere (flat face up) cut
+# at the side stays truncated. The same solve with its flat face as the top line (the face's
+# plane holding the centre: b_top = 0) was tried on rendered frames: within 2 % when the
+# camera is level with the face, but 0.2 m above or below it the face's rim is an ellipse
+# whose top is not the centre's row, and the range came out up to 20 % short, beyond any
+# honest sigma. A cylinder needs no such case (its width must be whole).
 import math
 
 
@@ -52,6 +85,92 @@ class Pinhole:
             return False
         return blob.y() < border or blob.y() + blob.h() > self.height - border
 
+    def clip_side(self, blob, border):
+        """-1 when the blob touches the left border only (within ``border`` pixels), 1 the
+        right only, 2 both, 0 neither."""
+        left = blob.x() < border
+        right = blob.x() + blob.w() > self.width - border
+        if left and right:
+            return 2
+        if left:
+            return -1
+        if right:
+            return 1
+        return 0
+
+    def cone_centre(self, v_top, v_bot, u_col, side, R):
+        """Centre (x, y, z) in C of the sphere of radius R whose silhouette cone touches row
+        line v_top from below, row line v_bot from above and column line u_col from the left (side -1: u_col is its
+        right edge) or from the right (side 1: its left edge); None when v_bot <= v_top.
+        Continuous pixel coordinates (pixel edges); see the top of this file."""
+        f = self.f
+        tt = (v_top - self.cv) / f
+        tb = (v_bot - self.cv) / f
+        if tb <= tt:
+            return None
+        s = (u_col - self.cu) / f
+        bt = -math.sqrt(1.0 + tt * tt)
+        bb = math.sqrt(1.0 + tb * tb)
+        bs = math.sqrt(1.0 + s * s)
+        if side > 0:
+            bs = -bs
+        g0 = (bt - bb) / (tt - tb)
+        return (R * g0, R * (s * g0 - bs), R * (tt * g0 - bt))
+
+    def tangent_u(self, p, v):
+        """Column where row line v touches the silhouette cone of a sphere centred at p (in
+        C): the centre direction less its component along the row plane's normal."""
+        t = (v - self.cv) / self.f
+        p0 = p[0] - (t * p[0] - p[2]) * t / (1.0 + t * t)
+        if p0 <= 0.0:
+            return None
+        return self.cu + self.f * p[1] / p0
+
+    def measure_clipped(self, blob, cls, edge_sigma_px, min_w, min_h, border=1):
+        """As ``measure`` for a sphere's blob cut by the left or the right frame border only
+        (top and bottom rows inside): the centre from the three edges (see the top of this
+        file), or None when the blob is not such a cut, not a sphere, narrower than
+        ``min_w`` or lower than ``min_h`` pixels, or hides the silhouette's top or bottom."""
+        if cls["shape"] != "sphere":
+            return None
+        side = self.clip_side(blob, border)
+        if side != -1 and side != 1:
+            return None
+        y0 = blob.y()
+        y1 = y0 + blob.h()
+        if y0 < border or y1 > self.height - border:
+            return None
+        if blob.w() < min_w or blob.h() < min_h:
+            return None
+        u = float(blob.x() + blob.w()) if side < 0 else float(blob.x())
+        R = cls["radius_m"]
+        p = self.cone_centre(float(y0), float(y1), u, side, R)
+        if p is None or p[0] <= R:
+            return None
+        lo = float(border)
+        hi = float(self.width - border)
+        for v in (float(y0), float(y1)):
+            ut = self.tangent_u(p, v)
+            if ut is None or ut < lo or ut > hi:
+                return None
+        d = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+        e = edge_sigma_px
+        var_r = 0.0
+        var_l = 0.0
+        for k in range(3):
+            q = self.cone_centre(y0 + (e if k == 0 else 0.0), y1 + (e if k == 1 else 0.0),
+                                 u + (e if k == 2 else 0.0), side, R)
+            if q is None:
+                return None
+            dx = q[0] - p[0]
+            dy = q[1] - p[1]
+            dz = q[2] - p[2]
+            dr = (dx * p[0] + dy * p[1] + dz * p[2]) / d
+            var_r += dr * dr
+            var_l += dx * dx + dy * dy + dz * dz - dr * dr
+        return (p[0], p[1], p[2], math.sqrt(var_r) + 0.002, math.sqrt(var_l),
+                cls["half_height_m"])
+
     def measure(self, blob, cls, bearing_sigma_px, area_sigma_k, border=1):
         """Position (x, y, z) in C of the centre of the obstacle's vertical extent, 1-sigma
         (range, lateral), and the half-height, or None when the blob cannot be measured.
@@ -77,6 +196,8 @@ class Pinhole:
             # relative width noise: edge noise on both sides of each row
             rel = area_sigma_k / math.sqrt(pixels) * 1.4
             return (x, y, z, dh * rel + 0.002, dh * bearing_sigma_px / self.f, half)
+        if shape == "sphere":
+            return self._sphere_area(u, v, pixels, R, bearing_sigma_px, area_sigma_k)
         top = shape == "hemisphere"
         omega_px = pixels * (2.0 if top else 1.0)
         if top:
@@ -96,6 +217,45 @@ class Pinhole:
             z += cls["half_height_m"]  # the dome hangs below the flat face
         return (d * rx / n, d * ry / n, z, d * rel + 0.002,
                 d * bearing_sigma_px / self.f, cls["half_height_m"])
+
+    def _sphere_area(self, u, v, pixels, R, bearing_sigma_px, area_sigma_k):
+        """A whole sphere's centre from its blob's area and centroid (u, v): the silhouette is
+        the ellipse of the cone (axis at theta off the optical axis, half-angle a) on the
+        image plane, area pi S sqrt(1 - S) / (cos^2 theta - S)^1.5 in f^2 units with
+        S = sin^2 a, its centre (the centroid) at tan-distance rho = sin theta cos theta /
+        (cos^2 theta - S) from the principal point, towards the axis's image: S and
+        T = tan theta from (area, rho) by Newton steps on S inside a fixed-point loop on T."""
+        f = self.f
+        du = (u - self.cu) / f
+        dv = (v - self.cv) / f
+        rho = math.sqrt(du * du + dv * dv)
+        area = pixels / (f * f)
+        la = math.log(area / math.pi)
+        T = rho
+        S = 0.0
+        for _ in range(4):
+            c2 = 1.0 / (1.0 + T * T)
+            S = area * c2 * math.sqrt(c2) / math.pi      # the small-cone guess
+            if S >= c2:
+                S = 0.5 * c2
+            for _ in range(5):
+                g = math.log(S) + 0.5 * math.log(1.0 - S) - 1.5 * math.log(c2 - S) - la
+                dg = 1.0 / S + 1.5 / (c2 - S) - 0.5 / (1.0 - S)
+                s_new = S - g / dg
+                if s_new <= 0.0:
+                    s_new = 0.5 * S
+                elif s_new >= c2:
+                    s_new = 0.5 * (S + c2)
+                S = s_new
+            T = 2.0 * rho * (1.0 - S) / (1.0 + math.sqrt(1.0 + 4.0 * rho * rho * S * (1.0 - S)))
+        if S <= 0.0 or S >= 1.0:
+            return None
+        d = R / math.sqrt(S)
+        k = T / rho if rho > 0.0 else 0.0
+        rx, ry, rz = 1.0, k * du, k * dv
+        n = math.sqrt(rx * rx + ry * ry + rz * rz)
+        rel = 0.5 * area_sigma_k / math.sqrt(pixels)
+        return (d / n, d * ry / n, d * rz / n, d * rel + 0.002, d * bearing_sigma_px / f, R)
 
     def _cylinder_z(self, blob, x, R, half_cfg, v, border):
         """Vertical centre and half-height of a vertical cylinder whose axis is x ahead: from

@@ -29,6 +29,17 @@ PIXELS_THRESHOLD = 12
 AREA_THRESHOLD = 12
 MERGE_MARGIN = 2             # blobs of the same class closer than this (pixels) are merged
 BORDER_PX = 1                # a blob this close to the frame edge is truncated
+# A sphere cut by the left or right border only is measured from its top,
+# bottom and inner edges (camgeom.measure_clipped) when its visible part is at least:
+CLIP_MIN_H_PX = 12           # its height: the range's 1-sigma from the edges is about
+                             # CLIP_EDGE_SIGMA_PX sqrt(2) / h, 6 % at 12 px (the area of a
+                             # whole blob gives < 1 %); a 0.125 m sphere at the view's edge is
+                             # 12 px high at ~4.5 m, beyond the pool
+CLIP_MIN_W_PX = 8            # its width: a few columns of edge noise or a merged speck must
+                             # not pass for a sphere (the tangent test also wants about half
+                             # the disc, so this binds only for small discs)
+CLIP_EDGE_SIGMA_PX = 0.5     # 1-sigma of one edge of a clipped blob (pixel quantisation
+                             # 0.29 px, and the limb's colour against the threshold)
 
 # One entry per colour class, in find_blobs threshold order (blob.code() = 1 << index; a
 # pixel goes to the first class that takes it). The defaults are tuned on the renderer's

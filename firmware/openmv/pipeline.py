@@ -60,10 +60,14 @@ class Camera:
                 ci += 1
             if ci >= len(cfg.CLASSES) or code != (1 << ci):
                 continue  # a merge of two classes: ambiguous
-            if self.geom.truncated(b, cfg.BORDER_PX, cfg.CLASSES[ci]["shape"]):
-                continue
-            m = self.geom.measure(b, cfg.CLASSES[ci], cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K,
-                                  cfg.BORDER_PX)
+            cls = cfg.CLASSES[ci]
+            if self.geom.truncated(b, cfg.BORDER_PX, cls["shape"]):
+                # cut at the left or right only: from its edges, with their larger sigma
+                m = self.geom.measure_clipped(b, cls, cfg.CLIP_EDGE_SIGMA_PX, cfg.CLIP_MIN_W_PX,
+                                              cfg.CLIP_MIN_H_PX, cfg.BORDER_PX)
+            else:
+                m = self.geom.measure(b, cls, cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K,
+                                      cfg.BORDER_PX)
             if m is None:
                 continue
             x, y, z, s_rng, s_lat, half = m
