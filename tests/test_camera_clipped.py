@@ -122,14 +122,15 @@ def test_sphere_cut_at_the_left_and_right_border_bearing_40_to_50(range_m):
                 assert abs(e_rng) <= 2.5 * sig, (side, brg, dz, e_rng, sig)
                 assert abs(e_brg) <= 0.4, (side, brg, dz, e_brg)
                 assert abs(m[2] - rel[2]) <= 0.01
-                assert 0.005 <= sig <= 0.06
+                assert 0.005 <= sig <= 0.12
     # measured on both sides over at least 2 bearings each (1-deg steps), up to 43 deg or more
     for side in (-1, 1):
         got = {r[1] for r in rows if r[0] == side}
         assert len(got) >= 2 and max(got) >= 43.0, (side, sorted(got))
-    # the reported sigma is honest over the lot: rms of error / sigma below 1.5
+    # the reported sigma covers the error over the lot (rms of error / sigma; the sigma is
+    # twice the single-frame spread, config.CLIP_EDGE_SIGMA_PX: about 0.5 expected)
     z = np.array([r[3] / r[5] for r in rows])
-    assert float(np.sqrt(np.mean(z * z))) <= 1.5
+    assert 0.2 <= float(np.sqrt(np.mean(z * z))) <= 1.0, z
 
 
 def test_slivers_and_other_cuts_are_refused():

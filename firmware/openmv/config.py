@@ -29,17 +29,22 @@ PIXELS_THRESHOLD = 12
 AREA_THRESHOLD = 12
 MERGE_MARGIN = 2             # blobs of the same class closer than this (pixels) are merged
 BORDER_PX = 1                # a blob this close to the frame edge is truncated
-# A sphere cut by the left or right border only is measured from its top,
-# bottom and inner edges (camgeom.measure_clipped) when its visible part is at least:
-CLIP_MIN_H_PX = 12           # its height: the range's 1-sigma from the edges is about
-                             # CLIP_EDGE_SIGMA_PX sqrt(2) / h, 6 % at 12 px (the area of a
+# A sphere cut by the left or right border only is measured from its top, bottom and inner
+# edges (camgeom.measure_clipped) when its visible part is at least:
+CLIP_MIN_H_PX = 16           # its height: the range's 1-sigma from the edges is about
+                             # CLIP_EDGE_SIGMA_PX sqrt(2) / h, 9 % at 16 px (the area of a
                              # whole blob gives < 1 %); a 0.125 m sphere at the view's edge is
-                             # 12 px high at ~4.5 m, beyond the pool
+                             # 16 px high at ~3.5 m, 19 px at 3 m
 CLIP_MIN_W_PX = 8            # its width: a few columns of edge noise or a merged speck must
                              # not pass for a sphere (the tangent test also wants about half
                              # the disc, so this binds only for small discs)
-CLIP_EDGE_SIGMA_PX = 0.5     # 1-sigma of one edge of a clipped blob (pixel quantisation
-                             # 0.29 px, and the limb's colour against the threshold)
+CLIP_EDGE_SIGMA_PX = 1.0     # 1-sigma of one edge of a clipped blob as the tracker is told:
+                             # twice the single-frame spread (0.5 px: quantisation 0.29 px and
+                             # the limb's colour against the threshold), because the edges'
+                             # errors step slowly as a sphere moves (correlated over seconds),
+                             # which a white-noise Kalman filter would otherwise trust too much
+                             # (bench/camera.py: reported sigma_vel 0.6x of the velocity error
+                             # at 0.5 px, 0.8x at 1.0 px, 2 m)
 
 # One entry per colour class, in find_blobs threshold order (blob.code() = 1 << index; a
 # pixel goes to the first class that takes it). The defaults are tuned on the renderer's
