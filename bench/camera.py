@@ -9,6 +9,12 @@ per-frame cost, render+emulation speed, and the table the camera model reads.
   and 1-sigma; goal at 2 m: range <= 10 %, bearing <= 2 deg, velocity <= 0.03 m/s.
 - Detection rate vs range: the fraction of frames, with the sphere wholly in view, in which
   find_blobs (main.py's arguments) gives a measurable blob of its class.
+- Clipped views vs range: the sphere cut by the left or the right border
+  (camgeom.measure_clipped), at the bearing in the middle of the window where the camera
+  measures it so (hil.camera.model.side_clip), approaching the lens at 0.05 m/s along that
+  bearing: the same errors (range relative to the lens distance, bearing in the lens frame)
+  over the reports whose truth is such a view, and the detection rate on such frames; the
+  table's ``clipped_*`` columns.
 - Cost per frame: find_blobs (emulated, CPython), track + pack under CPython and under
   MicroPython 1.26 (WebAssembly port), and an estimate for the H7 at 480 MHz.
 - Render + emulation: frames per wall second of CameraRunner (render, main.py) for a still
@@ -78,6 +84,117 @@ def errors_vs_range(ranges=RANGES, seeds=(1, 2), duration_s=7.0):
     return rows
 
 
+CLIP_SPEED_MPS = 0.05
+
+
+def clip_window_deg(range_m, radius_m=0.125, step_deg=0.05):
+    """(lo, hi) bearings from the lens (degrees, right of the axis) at which a sphere at the
+    lens's depth and ``range_m`` from it is measured as clipped at the right border."""
+    from hil.camera.model import side_clip
+    from hil.camera.runner import SCRIPT_DIR, load_config
+    cfg = load_config(SCRIPT_DIR)
+    ok = [b for b in np.arange(25.0, 55.0, step_deg)
+          if side_clip(np.array([range_m * math.cos(math.radians(b)), range_m * math.sin(math.radians(b)), 0.0]),
+                       radius_m, cfg)]
+    return (float(min(ok)), float(max(ok))) if ok else None
+
+
+def _clip_scene(range_m, side, start_ahead_m=0.2):
+    """A sphere at ``side`` (-1 left, 1 right) x the middle of the clip window, at the lens's
+    depth, ``range_m + start_ahead_m`` from the lens and approaching it at CLIP_SPEED_MPS; a
+    pool large enough to hold the geometry."""
+    from hil.camera.runner import SCRIPT_DIR, load_config
+    from hil.camera.scene import Obstacle, Scene
+    lo, hi = clip_window_deg(range_m)
+    b = side * math.radians(0.5 * (lo + hi))
+    lens = np.array(load_config(SCRIPT_DIR)["LENS_OFFSET_B"]) + np.array([0.0, 0.0, 0.5])
+    u = np.array([math.cos(b), math.sin(b), 0.0])
+    c = lens + (range_m + start_ahead_m) * u
+    return Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=(0.0, 0.0, 0.5),
+                 obstacles=(Obstacle("sphere", tuple(c), 0.125, velocity_mps=tuple(-CLIP_SPEED_MPS * u), color_rgb=RED),))
+
+
+def errors_clipped_vs_range(ranges=RANGES, seeds=(1, 2), duration_s=6.0):
+    from hil.camera import measure
+    from hil.camera.model import side_clip
+    from hil.camera.runner import SCRIPT_DIR, load_config
+    cfg = load_config(SCRIPT_DIR)
+    lens = np.asarray(cfg["LENS_OFFSET_B"], dtype=float)
+    rows = []
+    for r in ranges:
+        late = []
+        for side in (-1, 1):
+            for s in seeds:
+                pairs, _ = measure.run(_clip_scene(r, side), duration_s, seed=s)
+                first = {}
+                for p in pairs:
+                    first.setdefault(p.msg.id, p.t_s)
+                late += [p for p in pairs if p.t_s - first[p.msg.id] >= 1.0 and not p.msg.flags & 2
+                         and side_clip(p.p_true_b - lens, p.radius_true, cfg)]
+        if not late:
+            rows.append({"range_m": r, "n": 0})
+            continue
+        d_true = np.array([np.linalg.norm(p.p_true_b - lens) for p in late])
+        d_rep = np.array([np.linalg.norm(p.p_b - lens) for p in late])
+        rel = d_rep / d_true - 1.0
+        brg = np.array([math.degrees(math.remainder(math.atan2(*(p.p_b - lens)[[1, 0]]) - math.atan2(*(p.p_true_b - lens)[[1, 0]]),
+                                                    2 * math.pi)) for p in late])
+        vel = np.array([p.velocity_error() for p in late])
+        rows.append({
+            "range_m": r, "n": len(late), "window_deg": list(clip_window_deg(r)),
+            "range_bias_rel": float(rel.mean()), "range_sigma_rel": float(rel.std()),
+            "range_rms_rel": float(np.sqrt(np.mean(rel ** 2))),
+            "bearing_bias_deg": float(brg.mean()), "bearing_sigma_deg": float(brg.std()),
+            "bearing_rms_deg": float(np.sqrt(np.mean(brg ** 2))),
+            "velocity_rms_mps": float(np.sqrt(np.mean(vel ** 2))),
+            "sigma_pos_reported_m": float(np.mean([p.msg.sigma_pos for p in late])),
+            "sigma_vel_reported_mps": float(np.mean([p.msg.sigma_vel for p in late])),
+        })
+    return rows
+
+
+class _B:
+    """A recorded blob ([x, y, w, h, pixels, cxf, cyf, code]) with the blob's methods."""
+    def __init__(self, v):
+        self.v = v
+    def x(self): return self.v[0]
+    def y(self): return self.v[1]
+    def w(self): return self.v[2]
+    def h(self): return self.v[3]
+    def pixels(self): return self.v[4]
+    def cxf(self): return self.v[5]
+    def cyf(self): return self.v[6]
+    def code(self): return self.v[7]
+
+
+def detection_clipped_vs_range(ranges=RANGES, frames=40, seed=3):
+    """Per frame whose truth is a clipped view (model.side_clip): a blob of the sphere's class
+    that camgeom.measure_clipped measures; the sphere of errors_clipped_vs_range, both sides."""
+    from hil.camera import replay
+    from hil.camera.model import side_clip
+    from hil.camera.runner import SCRIPT_DIR, load_config
+    from hil.openmv.board import Board
+    cfg = load_config(SCRIPT_DIR)
+    geom = Board(lambda t: None).load_module(SCRIPT_DIR, "camgeom").Pinhole(cfg["WIDTH"], cfg["HEIGHT"], cfg["HFOV_DEG"])
+    cls = cfg["CLASSES"][0]
+    lens = np.asarray(cfg["LENS_OFFSET_B"], dtype=float) + np.array([0.0, 0.0, 0.5])
+    out = []
+    for r in ranges:
+        seen = n = 0
+        for side in (-1, 1):
+            sc = _clip_scene(r, side)
+            doc = replay.record(sc, frames, seed=seed)
+            for t_ms, _, blobs in doc["frames"]:
+                o = sc.obstacle_states(t_ms / 1000.0)[0]
+                if not side_clip(np.asarray(o.center_m) - lens, o.radius_m, cfg):
+                    continue
+                n += 1
+                seen += any(b[7] == 1 and geom.measure_clipped(_B(b), cls, cfg["CLIP_EDGE_SIGMA_PX"], cfg["CLIP_MIN_W_PX"],
+                                                               cfg["CLIP_MIN_H_PX"], cfg["BORDER_PX"]) is not None for b in blobs)
+        out.append({"range_m": r, "frames": n, "detection_rate": seen / n if n else float("nan")})
+    return out
+
+
 def detection_vs_range(ranges=RANGES, frames=60, seed=3):
     """Per frame: a blob of the sphere's class, measurable (not truncated), while the sphere
     is wholly in view; the sphere sweeps the middle of the view."""
@@ -91,13 +208,6 @@ def detection_vs_range(ranges=RANGES, frames=60, seed=3):
         doc = replay.record(_scene(r, seed_offset=0.2), frames, seed=seed)
         seen = 0
         for _, _, blobs in doc["frames"]:
-            class _B:
-                def __init__(s, v):
-                    s.v = v
-                def x(s): return s.v[0]
-                def y(s): return s.v[1]
-                def w(s): return s.v[2]
-                def h(s): return s.v[3]
             ok = [b for b in blobs if b[7] == 1 and not geom.truncated(_B(b), cfg["BORDER_PX"])]
             seen += bool(ok)
         out.append({"range_m": r, "frames": frames, "detection_rate": seen / frames})
@@ -187,13 +297,23 @@ def render_speed(frames=100):
     return res
 
 
-def model_table(rows, det):
+def model_table(rows, det, clip_rows, clip_det):
     ok = [r for r in rows if r.get("n")]
     rates = {d["range_m"]: d["detection_rate"] for d in det}
+    ranges = [r["range_m"] for r in ok]
+    cok = [r for r in clip_rows if r.get("n")]
+    crates = {d["range_m"]: d["detection_rate"] for d in clip_det if d["frames"]}
+    cx = [r["range_m"] for r in cok]
+
+    def clip(key, f=None):  # on the whole view's ranges (held at the ends)
+        f = f or (lambda r: r[key])
+        return [float(np.interp(x, cx, [f(r) for r in cok])) for x in ranges]
+
     return {
         "about": "Camera error statistics measured on the render path by bench/camera.py (a red "
-                 "sphere crossing at 0.1 m/s, reports after 1 s of tracking); read by "
-                 "hil/camera/model.py for camera = \"model\".",
+                 "sphere crossing at 0.1 m/s, reports after 1 s of tracking; clipped_*: the "
+                 "sphere cut by the left or right border, approaching at 0.05 m/s, measured by "
+                 "camgeom.measure_clipped); read by hil/camera/model.py for camera = \"model\".",
         "command": "python -m bench.camera --out build/bench/camera --table hil/camera/model_table.json",
         "ranges_m": [r["range_m"] for r in ok],
         "p_detect": [rates.get(r["range_m"], 1.0) for r in ok],
@@ -203,6 +323,13 @@ def model_table(rows, det):
         "velocity_sigma_mps": [r["velocity_rms_mps"] / math.sqrt(3) for r in ok],
         "sigma_pos_reported_m": [r["sigma_pos_reported_m"] for r in ok],
         "sigma_vel_reported_mps": [r["sigma_vel_reported_mps"] for r in ok],
+        "clipped_p_detect": [float(np.interp(x, sorted(crates), [crates[k] for k in sorted(crates)])) for x in ranges],
+        "clipped_range_bias_rel": clip("range_bias_rel"),
+        "clipped_range_sigma_rel": clip("range_sigma_rel"),
+        "clipped_bearing_sigma_deg": clip("", lambda r: math.hypot(r["bearing_bias_deg"], r["bearing_sigma_deg"])),
+        "clipped_velocity_sigma_mps": clip("", lambda r: r["velocity_rms_mps"] / math.sqrt(3)),
+        "clipped_sigma_pos_reported_m": clip("sigma_pos_reported_m"),
+        "clipped_sigma_vel_reported_mps": clip("sigma_vel_reported_mps"),
     }
 
 
@@ -239,7 +366,10 @@ def run(out: Path, table: Path | None = None, quick: bool = False) -> dict:
     seeds = (1,) if quick else (1, 2)
     rows = errors_vs_range(ranges, seeds)
     det = detection_vs_range(ranges, frames=30 if quick else 60)
+    clip_rows = errors_clipped_vs_range(ranges, seeds)
+    clip_det = detection_clipped_vs_range(ranges, frames=20 if quick else 40)
     res = {"errors_vs_range": rows, "detection_vs_range": det,
+           "clipped_errors_vs_range": clip_rows, "clipped_detection_vs_range": clip_det,
            "cost": cost_per_frame(30 if quick else 60), "render": render_speed(40 if quick else 100)}
     at2 = [r for r in rows if r["range_m"] == 2.0 and r.get("n")]
     if at2:
@@ -250,7 +380,7 @@ def run(out: Path, table: Path | None = None, quick: bool = False) -> dict:
     plot(rows, det, out / "camera_errors.png")
     (out / "camera.json").write_text(json.dumps(res, indent=2))
     if table is not None:
-        table.write_text(json.dumps(model_table(rows, det), indent=2) + "\n")
+        table.write_text(json.dumps(model_table(rows, det, clip_rows, clip_det), indent=2) + "\n")
     return res
 
 
@@ -265,6 +395,19 @@ def summary(res: dict) -> str:
                      f"            {r['bearing_bias_deg']:+6.2f} {r['bearing_sigma_deg']:5.2f}"
                      f"            {r['velocity_rms_mps']:.4f}      {r['sigma_vel_reported_mps']:.4f}   {r['dynamic_fraction']:.2f}"
                      f"  {det.get(r['range_m'], float('nan')):.2f}")
+    cdet = {d["range_m"]: d["detection_rate"] for d in res.get("clipped_detection_vs_range", [])}
+    if res.get("clipped_errors_vs_range"):
+        lines.append("clipped at the side (window deg from the lens)   n  range err % (bias, sd)  bearing deg (bias, sd)"
+                     "  vel rms m/s  sigma_pos  detect")
+    for r in res.get("clipped_errors_vs_range", []):
+        if not r.get("n"):
+            lines.append(f"{r['range_m']:6.2f}  none")
+            continue
+        lines.append(f"{r['range_m']:6.2f} ({r['window_deg'][0]:.1f}..{r['window_deg'][1]:.1f})"
+                     f"                      {r['n']:4d}  {100 * r['range_bias_rel']:+6.2f} {100 * r['range_sigma_rel']:5.2f}"
+                     f"            {r['bearing_bias_deg']:+6.2f} {r['bearing_sigma_deg']:5.2f}"
+                     f"            {r['velocity_rms_mps']:.4f}      {r['sigma_pos_reported_m']:.4f}"
+                     f"  {cdet.get(r['range_m'], float('nan')):.2f}")
     g = res.get("goal_2m")
     if g:
         lines.append(f"goal at 2 m: range {100 * g['range_rms_rel']:.2f} % (<= 10), bearing {g['bearing_rms_deg']:.2f} deg (<= 2), "

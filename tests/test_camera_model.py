@@ -23,12 +23,33 @@ def test_committed_table_is_complete_and_says_how_to_regenerate():
     i2 = t["ranges_m"].index(2.0)
     assert abs(t["range_bias_rel"][i2]) + t["range_sigma_rel"][i2] <= 0.10  # the bench's goal at 2 m
     assert t["velocity_sigma_mps"][i2] * 3 ** 0.5 <= 0.03
+    # the clipped view (a sphere cut by the left or right border): larger errors, still small
+    assert all(0.0 <= p <= 1.0 for p in t["clipped_p_detect"])
+    assert abs(t["clipped_range_bias_rel"][i2]) + t["clipped_range_sigma_rel"][i2] <= 0.10
+    assert t["clipped_range_sigma_rel"][i2] >= t["range_sigma_rel"][i2]
 
 
 def test_bad_tables_are_refused(tmp_path):
     bad = tmp_path / "t.json"
     bad.write_text(json.dumps({"ranges_m": [1.0, 2.0]}))
     with pytest.raises(ValueError, match="lacks"):
+        model.load_table(bad)
+    good = model.load_table()
+    old = {k: v for k, v in good.items() if not k.startswith("clipped_")}   # a table before the clipped columns
+    bad.write_text(json.dumps(old))
+    with pytest.raises(ValueError, match="lacks clipped_p_detect"):
+        model.load_table(bad)
+    for key, value in (("clipped_p_detect", 1.5), ("clipped_range_sigma_rel", None)):
+        doc = dict(good)
+        doc[key] = list(doc[key])
+        doc[key][0] = value
+        bad.write_text(json.dumps(doc))
+        with pytest.raises(ValueError, match=key):
+            model.load_table(bad)
+    doc = dict(good)
+    doc["clipped_bearing_sigma_deg"] = doc["clipped_bearing_sigma_deg"][:-1]
+    bad.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="rows"):
         model.load_table(bad)
 
 
@@ -76,3 +97,73 @@ def test_model_is_deterministic_for_a_seed():
     b = [bytes(m.get_msgbuf()) for _, m in measure.run(sc, 3.0, seed=5, camera_mode="model")[1]]
     c = [bytes(m.get_msgbuf()) for _, m in measure.run(sc, 3.0, seed=6, camera_mode="model")[1]]
     assert a == b and a != c
+
+
+def _edge_scene(range_m, bearing_deg):
+    """A still sphere ``range_m`` from the lens at ``bearing_deg`` (right positive), level
+    with it, in a pool large enough (the scene of tests/test_camera_clipped.py)."""
+    from hil.camera.runner import SCRIPT_DIR, load_config
+    lens = np.array(load_config(SCRIPT_DIR)["LENS_OFFSET_B"]) + np.array([0.0, 0.0, 0.5])
+    b = np.radians(bearing_deg)
+    c = lens + range_m * np.array([np.cos(b), np.sin(b), 0.0])
+    return Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=(0.0, 0.0, 0.5),
+                 obstacles=(Obstacle("sphere", tuple(c), 0.125, color_rgb=RED),)), c - lens
+
+
+def test_model_reports_a_side_clipped_sphere_when_the_render_path_does_and_not_a_sliver():
+    # 42 deg right at 1.3 m: the disc crosses the right edge of the view (the old model's
+    # whole-disc rule dropped it); the render path measures it from its edges, so must the model
+    sc, _ = _edge_scene(1.3, 42.0)
+    rendered, _ = measure.run(sc, 3.5, seed=21)
+    modelled, _ = measure.run(sc, 3.5, seed=21, camera_mode="model")
+    assert len(rendered) >= 20 and len(modelled) >= 20
+    t = model.load_table()
+    bias = np.interp(1.3, t["ranges_m"], t["clipped_range_bias_rel"])
+    sd = np.interp(1.3, t["ranges_m"], t["clipped_range_sigma_rel"])
+    for pairs in (rendered, modelled):
+        rel = np.array([p.range_error() / np.hypot(*p.p_true_b[:2]) for p in pairs])
+        assert abs(rel.mean() - bias) <= 3 * sd + 0.01
+        assert max(abs(p.bearing_error_deg()) for p in pairs) <= 1.0
+    # 47 deg at 2 m: a sliver (the disc's top and bottom out of the visible part): neither
+    sliver, _ = _edge_scene(2.0, 47.0)
+    assert measure.run(sliver, 3.5, seed=21)[0] == []
+    assert measure.run(sliver, 3.5, seed=21, camera_mode="model")[0] == []
+
+
+def test_model_side_clip_agrees_with_the_render_path_on_a_grid():
+    # per view (0.75-2.5 m, 38-48 deg both sides, level): the model's side_clip against the
+    # camera script's measure_clipped on the rendered frame; they may differ only within
+    # 0.6 deg of the edge of the window where the script measures (pixel quantisation)
+    from hil.camera.render import Renderer
+    from hil.camera.runner import SCRIPT_DIR, lens_pose, load_config
+    from hil.openmv import image
+    from hil.openmv.board import Board
+    cfg = load_config(SCRIPT_DIR)
+    geom = Board(lambda t: None).load_module(SCRIPT_DIR, "camgeom").Pinhole(cfg["WIDTH"], cfg["HEIGHT"], cfg["HFOV_DEG"])
+    agree = total = 0
+    for r in (0.75, 1.0, 1.5, 2.0, 2.5):
+        script = {}
+        for brg in np.arange(38.0, 48.01, 0.5):
+            for side in (-1, 1):
+                sc, c = _edge_scene(r, side * brg)
+                o, R = lens_pose(sc.robot_pose(), cfg["LENS_OFFSET_B"])
+                img = image.Image.from_array(Renderer(sc, seed=1).render(o, R, sc.obstacle_states(0.0)))
+                bl = img.find_blobs([k["lab"] for k in cfg["CLASSES"]], x_stride=cfg["X_STRIDE"], y_stride=cfg["Y_STRIDE"],
+                                    pixels_threshold=cfg["PIXELS_THRESHOLD"], area_threshold=cfg["AREA_THRESHOLD"],
+                                    merge=True, margin=cfg["MERGE_MARGIN"], merge_cb=lambda a, b: a.code() == b.code())
+                got = any(b.code() == 1 and geom.truncated(b, cfg["BORDER_PX"]) and geom.measure_clipped(
+                    b, cfg["CLASSES"][0], cfg["CLIP_EDGE_SIGMA_PX"], cfg["CLIP_MIN_W_PX"], cfg["CLIP_MIN_H_PX"],
+                    cfg["BORDER_PX"]) is not None for b in bl)
+                script[(side, float(brg))] = (got, model.side_clip(c, 0.125, cfg))
+        for side in (-1, 1):
+            yes = [b for (s_, b), (g, m) in script.items() if s_ == side and m]
+            assert yes, (r, side)
+            lo, hi = min(yes), max(yes)
+            for (s_, b), (g, m) in script.items():
+                if s_ != side:
+                    continue
+                total += 1
+                agree += g == m
+                if g != m:
+                    assert min(abs(b - lo), abs(b - hi)) <= 0.6, (r, side, b, g, m, lo, hi)
+    assert agree >= 0.9 * total, (agree, total)

@@ -4,7 +4,12 @@ regenerate with ``python -m bench.camera --table hil/camera/model_table.json``).
 
 Per frame (the scene's fps, after the camera's settle time), for every obstacle in the field
 of view and not hidden behind a nearer one (discs in angle), a detection happens with the
-table's probability at its range. Tracks follow the camera's rules (config.py): confirmed
+table's probability at its range. A sphere whose disc crosses the left or right edge of the
+view counts too when the camera script would measure it from its edges
+(camgeom.measure_clipped; :func:`side_clip`: its top and bottom inside the frame, its
+silhouette's top and bottom points in the visible part, at least CLIP_MIN_W_PX x
+CLIP_MIN_H_PX visible), with the table's ``clipped_*`` columns (measured on the render path
+on such views) in place of the whole view's while its last detection was clipped. Tracks follow the camera's rules (config.py): confirmed
 after CONFIRM_HITS detections, reported every frame while alive, reported once with
 FLAG_LOST EXPIRY_MS after the last detection. A report is the truth (relative to the robot,
 body axes; velocity over the water) plus errors: range bias and 1-sigma (relative), bearing
@@ -33,17 +38,74 @@ POS_TAU_S = 0.3
 VEL_TAU_S = 1.0
 TABLE_KEYS = ("ranges_m", "p_detect", "range_bias_rel", "range_sigma_rel", "bearing_sigma_deg",
               "velocity_sigma_mps", "sigma_pos_reported_m", "sigma_vel_reported_mps")
+# the same statistics for a sphere clipped at the left or right border (camgeom.measure_clipped)
+CLIPPED_KEYS = tuple("clipped_" + k for k in TABLE_KEYS[1:])
 
 
 def load_table(path=TABLE) -> dict:
     doc = json.loads(Path(path).read_text())
-    missing = [k for k in TABLE_KEYS if k not in doc]
+    keys = TABLE_KEYS + CLIPPED_KEYS
+    missing = [k for k in keys if k not in doc]
     if missing:
         raise ValueError(f"{path}: camera model table lacks {', '.join(missing)}")
     n = len(doc["ranges_m"])
-    if n < 2 or any(len(doc[k]) != n for k in TABLE_KEYS):
+    if n < 2 or any(len(doc[k]) != n for k in keys):
         raise ValueError(f"{path}: every column of the camera model table needs {n} >= 2 rows")
+    bad = [k for k in keys if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in doc[k])]
+    if bad:
+        raise ValueError(f"{path}: camera model table has non-numbers in {', '.join(bad)}")
+    for k in ("p_detect", "clipped_p_detect"):
+        if not all(0.0 <= x <= 1.0 for x in doc[k]):
+            raise ValueError(f"{path}: camera model table's {k} is not a probability")
     return doc
+
+
+def side_clip(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
+    """True when a sphere of ``radius_m`` centred at ``c`` (lens frame, body axes: x forward,
+    y right, z down) crosses the left or right frame edge only and the camera script would
+    measure it from its edges (camgeom.Pinhole.measure_clipped's tests on its noise-free
+    silhouette: the extreme rows inside the frame by BORDER_PX, the top and bottom rows'
+    tangent points inside it, the visible part at least CLIP_MIN_W_PX wide and CLIP_MIN_H_PX
+    high)."""
+    w = width or cfg["WIDTH"]
+    h = height or cfg["HEIGHT"]
+    f = f or (w / 2.0) / math.tan(math.radians(cfg["HFOV_DEG"]) / 2.0)
+    cu, cv = w / 2.0, h / 2.0
+    dist = float(np.linalg.norm(c))
+    if dist <= radius_m:
+        return False
+    c0, c1, c2 = (float(x) / dist for x in c)
+    k = radius_m / dist                      # sin of the cone's half-angle
+    den = c0 * c0 - k * k
+    if den <= 0.0:
+        return False                         # the silhouette is no ellipse (reaches sideways)
+
+    def extremes(cx):                        # the lines (rows or columns) that touch the cone
+        q = c0 * c0 + cx * cx - k * k
+        r = k * math.sqrt(max(q, 0.0))
+        return (c0 * cx - r) / den, (c0 * cx + r) / den
+
+    s0, s1 = extremes(c1)
+    t0, t1 = extremes(c2)
+    u0, u1 = cu + f * s0, cu + f * s1
+    v0, v1 = cv + f * t0, cv + f * t1
+    border = cfg["BORDER_PX"]
+    left, right = u0 < border, u1 > w - border
+    if left == right:
+        return False                         # whole (the area method), or cut on both sides
+    if v0 < border or v1 > h - border:
+        return False
+    vis_w = (u1 - 0.0) if left else (w - u0)
+    if vis_w < cfg["CLIP_MIN_W_PX"] or v1 - v0 < cfg["CLIP_MIN_H_PX"]:
+        return False
+    for t in (t0, t1):                       # the rows' tangent points in the visible part
+        p0 = c0 - (t * c0 - c2) * t / (1.0 + t * t)
+        if p0 <= 0.0:
+            return False
+        ut = cu + f * c1 / p0
+        if ut < border or ut > w - border:
+            return False
+    return True
 
 
 class _Track:
@@ -56,6 +118,7 @@ class _Track:
         self.e_vel = np.zeros(3)
         self.dynamic = False
         self.last = None
+        self.clipped = False       # its last detection was of a clipped sphere
 
 
 class CameraModel:
@@ -70,6 +133,8 @@ class CameraModel:
         self.packer = surlink.Packer(cfg["SYSID"], cfg["COMPID"])
         self.period = 1.0 / scene.camera.fps
         w, h = scene.camera.resolution
+        self.width, self.height = w, h
+        self.f = (w / 2.0) / math.tan(math.radians(scene.camera.hfov_deg) / 2.0)
         self.half_h = math.radians(scene.camera.hfov_deg) / 2.0
         self.half_v = math.atan(math.tan(self.half_h) * h / w)
         self.lens_b = np.asarray(cfg["LENS_OFFSET_B"], dtype=float)
@@ -109,17 +174,20 @@ class CameraModel:
             ang = math.asin(min(o.radius_m / dist, 1.0))
             az = math.atan2(c[1], c[0])
             el = math.atan2(c[2], c[0])
+            clipped = False
             if abs(az) + ang > self.half_h:
+                if o.shape != "sphere" or not side_clip(c, o.radius_m, self.cfg, self.width, self.height, self.f):
+                    continue
+                clipped = True
+            elif o.shape != "cylinder" and abs(el) + ang > self.half_v:
                 continue
-            if o.shape != "cylinder" and abs(el) + ang > self.half_v:
-                continue
-            seen.append((dist, az, el, ang, o))
+            seen.append((dist, az, el, ang, o, clipped))
         seen.sort(key=lambda s: s[0])
         out = []
-        for i, (dist, az, el, ang, o) in enumerate(seen):
-            hidden = any(math.hypot(az - a2, el - e2) + ang <= g2 for d2, a2, e2, g2, o2 in seen[:i])
+        for i, (dist, az, el, ang, o, clipped) in enumerate(seen):
+            hidden = any(math.hypot(az - s2[1], el - s2[2]) + ang <= s2[3] for s2 in seen[:i])
             if not hidden:
-                out.append((dist, o))
+                out.append((dist, o, clipped))
         return R, out
 
     def _frame(self, tf, pose, obstacles):
@@ -131,8 +199,8 @@ class CameraModel:
             self.last_hb = ms
             self.out += self.packer.heartbeat()
         R, vis = self._visible(pose, obstacles)
-        for dist, o in vis:
-            if self.rng.random() < self._interp("p_detect", dist):
+        for dist, o, clipped in vis:
+            if self.rng.random() < self._interp("clipped_p_detect" if clipped else "p_detect", dist):
                 tr = self.tracks.get(o.id)
                 if tr is None:
                     tr = self.tracks[o.id] = _Track(self.next_id, tf)
@@ -142,6 +210,7 @@ class CameraModel:
                 tr.hits += 1
                 tr.seen_s = tf
                 tr.last = o
+                tr.clipped = clipped
         by_id = {o.id: o for o in obstacles}
         a_p = math.exp(-self.period / POS_TAU_S)
         a_v = math.exp(-self.period / VEL_TAU_S)
@@ -174,19 +243,20 @@ class CameraModel:
         lens_w = np.asarray(pose[:3]) + R @ self.lens_b
         c = R.T @ (np.asarray(o.extent_center_m()) - lens_w)   # lens frame, body axes
         dist = float(np.linalg.norm(c))
-        rel = self._interp("range_bias_rel", dist) + self._interp("range_sigma_rel", dist) * tr.e_pos[0]
-        sb = math.radians(self._interp("bearing_sigma_deg", dist))
+        pre = "clipped_" if tr.clipped else ""
+        rel = self._interp(pre + "range_bias_rel", dist) + self._interp(pre + "range_sigma_rel", dist) * tr.e_pos[0]
+        sb = math.radians(self._interp(pre + "bearing_sigma_deg", dist))
         az = math.atan2(c[1], c[0]) + sb * tr.e_pos[1]
         el = math.atan2(c[2], math.hypot(c[0], c[1])) + sb * tr.e_pos[2]
         d = dist * (1.0 + rel)
         p = np.array([d * math.cos(el) * math.cos(az), d * math.cos(el) * math.sin(az), d * math.sin(el)])
         p_b = p + self.lens_b
-        sv = self.scene.camera.velocity_sigma_mps or self._interp("velocity_sigma_mps", dist)
+        sv = self.scene.camera.velocity_sigma_mps or self._interp(pre + "velocity_sigma_mps", dist)
         age = max(self.k * self.period - tr.first_s, self.period)
         sv_now = sv * max(1.0, math.sqrt(1.0 / age))
         v_b = R.T @ np.asarray(o.velocity_mps) + sv_now * tr.e_vel
-        s_pos = self._interp("sigma_pos_reported_m", dist)
-        s_vel = max(self._interp("sigma_vel_reported_mps", dist), sv_now)
+        s_pos = self._interp(pre + "sigma_pos_reported_m", dist)
+        s_vel = max(self._interp(pre + "sigma_vel_reported_mps", dist), sv_now)
         th = max(cfg["DYNAMIC_SPEED_MIN"], cfg["DYNAMIC_K"] * s_vel)
         speed = float(np.linalg.norm(v_b))
         if tr.dynamic and speed < 0.5 * th:
