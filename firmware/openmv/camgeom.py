@@ -224,7 +224,8 @@ class Pinhole:
         image plane, area pi S sqrt(1 - S) / (cos^2 theta - S)^1.5 in f^2 units with
         S = sin^2 a, its centre (the centroid) at tan-distance rho = sin theta cos theta /
         (cos^2 theta - S) from the principal point, towards the axis's image: S and
-        T = tan theta from (area, rho) by Newton steps on S inside a fixed-point loop on T."""
+        T = tan theta from (area, rho) by Newton steps on S (warm-started) inside a
+        fixed-point loop on T."""
         f = self.f
         du = (u - self.cu) / f
         dv = (v - self.cv) / f
@@ -233,12 +234,13 @@ class Pinhole:
         la = math.log(area / math.pi)
         T = rho
         S = 0.0
-        for _ in range(4):
+        for _ in range(6):      # 6 x 2 steps: within 2e-6 in sin a and theta up to 52 deg
             c2 = 1.0 / (1.0 + T * T)
-            S = area * c2 * math.sqrt(c2) / math.pi      # the small-cone guess
-            if S >= c2:
-                S = 0.5 * c2
-            for _ in range(5):
+            if S <= 0.0 or S >= c2:
+                S = area * c2 * math.sqrt(c2) / math.pi  # the small-cone guess
+                if S >= c2:
+                    S = 0.5 * c2
+            for _ in range(2):
                 g = math.log(S) + 0.5 * math.log(1.0 - S) - 1.5 * math.log(c2 - S) - la
                 dg = 1.0 / S + 1.5 / (c2 - S) - 0.5 / (1.0 - S)
                 s_new = S - g / dg
