@@ -100,9 +100,10 @@ class Pinhole:
 
     def cone_centre(self, v_top, v_bot, u_col, side, R):
         """Centre (x, y, z) in C of the sphere of radius R whose silhouette cone touches row
-        line v_top from below, row line v_bot from above and column line u_col from the left (side -1: u_col is its
-        right edge) or from the right (side 1: its left edge); None when v_bot <= v_top.
-        Continuous pixel coordinates (pixel edges); see the top of this file."""
+        line v_top from below, row line v_bot from above and column line u_col from the left
+        (side -1: u_col is its right edge) or from the right (side 1: its left edge); None
+        when v_bot <= v_top. Continuous pixel coordinates (pixel edges); see the top of this
+        file."""
         f = self.f
         tt = (v_top - self.cv) / f
         tb = (v_bot - self.cv) / f

@@ -9,13 +9,14 @@ view counts too when the camera script would measure it from its edges
 (camgeom.measure_clipped; :func:`side_clip`: its top and bottom inside the frame, its
 silhouette's top and bottom points in the visible part, at least CLIP_MIN_W_PX x
 CLIP_MIN_H_PX visible), with the table's ``clipped_*`` columns (measured on the render path
-on such views) in place of the whole view's while its last detection was clipped. Tracks follow the camera's rules (config.py): confirmed
-after CONFIRM_HITS detections, reported every frame while alive, reported once with
-FLAG_LOST EXPIRY_MS after the last detection. A report is the truth (relative to the robot,
-body axes; velocity over the water) plus errors: range bias and 1-sigma (relative), bearing
-1-sigma (both angles), velocity 1-sigma per axis, all interpolated in range, as first-order
-Gauss-Markov processes (time constants POS_TAU_S, VEL_TAU_S: a filter's errors are
-correlated in time); the velocity sigma grows as sqrt(1 s / track age) for young tracks.
+on such views) in place of the whole view's while its last detection was clipped. Tracks
+follow the camera's rules (config.py): confirmed after CONFIRM_HITS detections, reported
+every frame while alive, reported once with FLAG_LOST EXPIRY_MS after the last detection. A
+report is the truth (relative to the robot, body axes; velocity over the water) plus errors:
+range bias and 1-sigma (relative), bearing 1-sigma (both angles), velocity 1-sigma per axis,
+all interpolated in range, as first-order Gauss-Markov processes (time constants POS_TAU_S,
+VEL_TAU_S: a filter's errors are correlated in time); the velocity sigma grows as
+sqrt(1 s / track age) for young tracks.
 ``[sensors].camera.velocity_sigma_mps`` > 0 replaces the table's velocity sigma.
 The bytes are packed by the camera's own ``surlink.py``; the autopilot's messages to the
 camera are accepted and ignored (the model takes the true pose).
@@ -95,7 +96,7 @@ def side_clip(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
         return False                         # whole (the area method), or cut on both sides
     if v0 < border or v1 > h - border:
         return False
-    vis_w = (u1 - 0.0) if left else (w - u0)
+    vis_w = u1 if left else w - u0       # the visible part's width
     if vis_w < cfg["CLIP_MIN_W_PX"] or v1 - v0 < cfg["CLIP_MIN_H_PX"]:
         return False
     for t in (t0, t1):                       # the rows' tangent points in the visible part
