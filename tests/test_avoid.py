@@ -295,8 +295,8 @@ def test_an_old_entry_swells_at_most_by_the_cap_and_one_outside_the_pool_is_no_o
     """The Figs. 32-33 run's failure: a track born while the view swept (sigma_v 0.14 m/s)
     kept 15 s out of view; its zone grew by sigma_v x age to 2.1 m and swallowed the robot
     2.3 m away (an emergency steering into a wall and the static S1). A moving obstacle's
-    growth is capped at AVOID_INFL_MAX_M = 0.40 m; a static one (DYNAMIC clear) is neither
-    grown nor moved on with its noisy velocity while unseen; and a report 0.57 m (AVOID_OUT_M) or more
+    growth is capped at AVOID_INFL_MAX_M = 0.40 m; a static one (DYNAMIC clear) does not
+    grow while unseen; and a report 0.57 m (AVOID_OUT_M) or more
     outside the work volume is no obstacle of the pool."""
     ffi = u.ffi
     c = cfg(u, mode=2)
@@ -306,7 +306,7 @@ def test_an_old_entry_swells_at_most_by_the_cap_and_one_outside_the_pool_is_no_o
     tab = ffi.new("obst_table_t *")
     u.lib.obst_init(tab)
     zone = 0.10 + 0.27 + 0.125                        # margin + R_B + R_O
-    for flags, vx, grown in ((1, 0.0, 0.40), (0, 0.05, 0.10)):
+    for flags, vx, grown in ((1, 0.0, 0.40), (0, 0.0, 0.10)):
         put_obstacle(tab, 0, 2.6, 1.5, 0.3, vx, 0.0, sv=0.14, t_ms=0, flags=flags)  # 2.3 m ahead, 15 s old
         tab.o[0].sigma_pos_m = 0.1
         a = ffi.new("avoid_t *")

@@ -196,15 +196,18 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
         if (!o->used) {
             continue;
         }
-        /* the time since its report moves a moving obstacle on and swells its zone; a static
-         * one (the table's DYNAMIC flag clear) stays where it was seen, as large as seen */
+        /* the time since its report moves every obstacle on with its filtered velocity (a slow
+         * one flagged static must not be left behind: holding static entries still doubled
+         * the crossing-at-90 collisions), and swells a moving one's zone, capped; a static
+         * one (the table's DYNAMIC flag clear) keeps the size it was seen with */
         float age = (float)(uint32_t)(now_ms - o->t_ms) * 0.001f;
-        if (!(o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
-            age = 0.0f;
-        } else if (age > OBST_KEEP_MS * 0.001f) {
+        if (age > OBST_KEEP_MS * 0.001f) {
             age = OBST_KEEP_MS * 0.001f;
         }
         float ea = age < AVOID_EXTRAP_S ? age : AVOID_EXTRAP_S; /* beyond it the zone grows instead */
+        if (!(o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
+            age = 0.0f;
+        }
         float ox = o->p[0] + o->v[0] * ea, oy = o->p[1] + o->v[1] * ea;
         if (ox < c->x_min - AVOID_OUT_M || ox > c->x_max + AVOID_OUT_M || oy < c->y_min - AVOID_OUT_M
             || oy > c->y_max + AVOID_OUT_M) {
