@@ -29,12 +29,14 @@ def test_every_script_compiles_with_mpy_cross_1_26(tmp_path):
 
 
 def test_static_check_against_micropython_stubs_passes_and_catches_a_bad_call(tmp_path):
-    tool = [sys.executable, str(REPO / "tools" / "mpy_typecheck.py"), "--out", str(tmp_path / "stubs")]
-    r = subprocess.run(tool, capture_output=True, text=True)
+    # paths relative to the caller's directory (the tool runs mypy in firmware/openmv)
+    tool = [sys.executable, str(REPO / "tools" / "mpy_typecheck.py"), "--out", "stubs"]
+    r = subprocess.run(tool, capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / "stubs" / "mypy.ini").is_file()
     bad = tmp_path / "main.py"
     bad.write_text("import sensor\nimport struct\nsensor.snapshot().find_blobz([])\nstruct.pack_intoo('<I', 1)\n")
-    r = subprocess.run(tool + [str(bad)], capture_output=True, text=True)
+    r = subprocess.run(tool + ["main.py"], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 1
     assert 'has no attribute "find_blobz"' in r.stdout and "pack_intoo" in r.stdout
 

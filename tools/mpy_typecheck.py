@@ -55,8 +55,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=REPO / "build" / "mpy-stubs")
     ap.add_argument("files", nargs="*", type=Path)
     a = ap.parse_args(argv)
+    a.out = a.out.resolve()  # mypy runs in firmware/openmv: paths given relative to here
     typeshed, top = assemble(a.out)
-    files = a.files or sorted((REPO / "firmware" / "openmv").glob("*.py"))
+    files = [f.resolve() for f in a.files] or sorted((REPO / "firmware" / "openmv").glob("*.py"))
     env_path = f"{REPO / 'hil' / 'openmv' / 'stubs'}:{top}"
     cmd = [sys.executable, "-m", "mypy", "--custom-typeshed-dir", str(typeshed),
            "--no-site-packages", "--python-version", "3.11", "--cache-dir", str(a.out / "cache"),
