@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -27,18 +26,11 @@ PLANNED_M, CRUISE = 9.5297, 0.15
 
 
 def _last_status(tlog: Path):
-    from sur import dialect
-    mav = dialect.load()
-    p = mav.MAVLink(None)
-    p.robust_parsing = True
-    data, i, last = tlog.read_bytes(), 0, None
-    while i + 8 <= len(data):
-        i += 8
-        n = data[i + 1] + 12 + (13 if data[i + 2] & 1 else 0)
-        for m in p.parse_buffer(data[i:i + n]) or []:
-            if m.get_type() == "SUR_STATUS":
-                last = m
-        i += n
+    from hil.sim.hostlink import read_tlog
+    last = None
+    for _, m in read_tlog(tlog):
+        if m.get_type() == "SUR_STATUS":
+            last = m
     return last
 
 

@@ -9,9 +9,14 @@
 # INPUT.json: {"frames": [[camera_ms, rx_hex, [[x, y, w, h, pixels, cxf, cyf, code], ...]], ...]}
 # The first line is "impl NAME" (sys.implementation.name), the last "cost_us N FRAMES": the
 # time spent in feed + step (track + pack).
+# Or INPUT.json: {"blobs": [[x, y, w, h, pixels, cxf, cyf, code], ...]}: each blob measured as
+# the pipeline does (camgeom measure, or measure_clipped when it is truncated) for the first
+# colour class, a line each: "none" or the result's numbers as the hex of their IEEE doubles
+# (a comparison bit for bit).
 import sys
 import json
 import binascii
+import struct
 
 try:
     import time
@@ -64,19 +69,39 @@ class Blob:
         return self.v[7]
 
 
+def measure_blobs(blobs):
+    g = cam.geom
+    cls = config.CLASSES[0]
+    for v in blobs:
+        b = Blob(v)
+        if g.truncated(b, config.BORDER_PX):
+            m = g.measure_clipped(b, cls, config.CLIP_EDGE_SIGMA_PX, config.CLIP_MIN_W_PX,
+                                  config.CLIP_MIN_H_PX, config.BORDER_PX)
+        else:
+            m = g.measure(b, cls, config.BEARING_SIGMA_PX, config.AREA_SIGMA_K, config.BORDER_PX)
+        print("none" if m is None else " ".join([binascii.hexlify(struct.pack("<d", x)).decode() for x in m]))
+
+
+def replay_frames(frames):
+    cost = 0
+    n = 0
+    for t_ms, rx, blobs in frames:
+        bl = [Blob(b) for b in blobs]
+        t0 = ticks()
+        if rx:
+            cam.feed(binascii.unhexlify(rx), t_ms)
+        out = cam.step(bl, t_ms)
+        cost += elapsed(t0, ticks())
+        n += 1
+        print(binascii.hexlify(out).decode())
+    print("cost_us", cost, n)
+
+
 print("impl", sys.implementation.name)
 with open(path) as f:
     doc = json.load(f)
 cam = pipeline.Camera(config)
-cost = 0
-n = 0
-for t_ms, rx, blobs in doc["frames"]:
-    bl = [Blob(b) for b in blobs]
-    t0 = ticks()
-    if rx:
-        cam.feed(binascii.unhexlify(rx), t_ms)
-    out = cam.step(bl, t_ms)
-    cost += elapsed(t0, ticks())
-    n += 1
-    print(binascii.hexlify(out).decode())
-print("cost_us", cost, n)
+if "blobs" in doc:
+    measure_blobs(doc["blobs"])
+else:
+    replay_frames(doc["frames"])

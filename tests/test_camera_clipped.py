@@ -183,7 +183,7 @@ def test_same_numbers_under_micropython_as_under_cpython(tmp_path):
                  for b in blobs(scene(range_m, brg, dz)[0])]
     path = tmp_path / "blobs.json"
     path.write_text(json.dumps({"blobs": recs}))
-    script = REPO / "tests" / "camera_clipped_eval.py"
+    script = replay.REPLAY  # its "blobs" input: each blob measured, the numbers bit for bit
     cpy = subprocess.run([sys.executable, str(script), str(path), str(SCRIPT_DIR)], capture_output=True, text=True,
                          timeout=120, check=True).stdout.splitlines()
     mpy = subprocess.run(["node", str(replay.WASM_RUNNER), str(SCRIPT_DIR), str(script), str(path)],

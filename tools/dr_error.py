@@ -12,25 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
-from sur import dialect
+from hil.sim.hostlink import read_tlog
 
 
 def errors(run: Path) -> np.ndarray:
     """(t_s, horizontal error m) rows."""
     truth = np.genfromtxt(run / "truth.csv", delimiter=",", names=True)
-    mav = dialect.load().MAVLink(None)
-    mav.robust_parsing = True
-    data = (run / "host.tlog").read_bytes()
-    out, i = [], 0
-    while i + 8 < len(data):
-        i += 8                                         # the tlog's 8-byte timestamp
-        n = data[i + 1] + (12 + (13 if data[i + 2] & 1 else 0) if data[i] == 0xFD else 8)
-        for m in mav.parse_buffer(data[i:i + n]) or []:
-            if m.get_type() == "LOCAL_POSITION_NED":
-                t = m.time_boot_ms / 1000.0
-                j = min(int(np.searchsorted(truth["t_s"], t)), len(truth) - 1)
-                out.append((t, float(np.hypot(m.x - truth["x_m"][j], m.y - truth["y_m"][j]))))
-        i += n
+    out = []
+    for _, m in read_tlog(run / "host.tlog"):
+        if m.get_type() == "LOCAL_POSITION_NED":
+            t = m.time_boot_ms / 1000.0
+            j = min(int(np.searchsorted(truth["t_s"], t)), len(truth) - 1)
+            out.append((t, float(np.hypot(m.x - truth["x_m"][j], m.y - truth["y_m"][j]))))
     return np.array(out).reshape(-1, 2)
 
 

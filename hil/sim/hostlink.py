@@ -16,7 +16,7 @@ import struct
 from sur import dialect
 from sur.link import Link
 
-__all__ = ["SimSerial", "SimClockLink", "TlogWriter", "PacketTap"]
+__all__ = ["SimSerial", "SimClockLink", "TlogWriter", "read_tlog", "PacketTap"]
 
 
 class TlogWriter:
@@ -33,6 +33,23 @@ class TlogWriter:
     def close(self) -> None:
         if not self.f.closed:
             self.f.close()
+
+
+def read_tlog(path):
+    """The messages of a .tlog that :class:`TlogWriter` wrote, with the project dialect:
+    (t_s, message) in file order (each record is one whole MAVLink 1 or 2 packet)."""
+    parser = dialect.load().MAVLink(None)
+    parser.robust_parsing = True
+    with open(path, "rb") as f:
+        data = f.read()
+    i = 0
+    while i + 8 < len(data):
+        t_s = struct.unpack_from(">Q", data, i)[0] / 1e6
+        i += 8
+        n = data[i + 1] + (12 + (13 if data[i + 2] & 1 else 0) if data[i] == 0xFD else 8)
+        for m in parser.parse_buffer(data[i:i + n]) or []:
+            yield t_s, m
+        i += n
 
 
 class PacketTap:

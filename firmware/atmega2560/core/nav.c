@@ -135,6 +135,9 @@ void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float 
     n->y += vw[1] * dt_s;
     for (uint8_t a = 0; a < 2u; a++) {
         uint8_t m = (uint8_t)(1u << a);
+        if (!(n->wall & m)) {
+            continue; /* no wall held on this axis: nothing to release, no float work */
+        }
         float off = (a ? n->y : n->x) - n->wall_c[a];
         if ((n->wall_out & m) ? off > NAV_CONTACT_OFF_M : off < -NAV_CONTACT_OFF_M) {
             n->wall &= (uint8_t)~m;
