@@ -61,6 +61,17 @@ $(MAVGEN_C) $(MAVGEN_PY) &: $(DIALECT) $(SETUP_STAMP) tools/gen_mavlink.py
 .PHONY: mavlink
 mavlink: $(MAVGEN_C) $(MAVGEN_PY)
 
+# ---------------------------------------------------------------- generated mixer table
+# The thrust mixer's B and pseudo-inverse, from the frame geometry in tools/gen_mix.py.
+# Its own directory: gen_mavlink.py replaces $(GEN)/c whole.
+MIXGEN_H := $(GEN)/fw/mix_table.h
+
+$(MIXGEN_H): tools/gen_mix.py $(SETUP_STAMP)
+	$(PY) tools/gen_mix.py --out $@
+
+.PHONY: mixtable
+mixtable: $(MIXGEN_H)
+
 # ---------------------------------------------------------------- firmware (avr-gcc)
 FW       := firmware/atmega2560
 AVR_DIR  := $(BUILD)/avr
@@ -71,12 +82,12 @@ FW_HDR   := $(wildcard $(FW)/core/*.h $(FW)/port/avr/*.h $(FW)/*.h)
 AVR_CFLAGS := -mmcu=atmega2560 -DF_CPU=16000000UL -std=gnu99 -Os -g \
               -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wstrict-prototypes \
               -ffunction-sections -fdata-sections -fshort-enums -mcall-prologues -mrelax -mstrict-X -fno-move-loop-invariants \
-              -I$(FW) -I$(FW)/core -I$(FW)/port/avr -isystem $(GEN)/c -isystem $(GEN)/c/sur \
+              -I$(FW) -I$(FW)/core -I$(FW)/port/avr -I$(GEN)/fw -isystem $(GEN)/c -isystem $(GEN)/c/sur \
               -idirafter /usr/include/simavr
 AVR_LDFLAGS := -mmcu=atmega2560 -mrelax -Wl,--gc-sections -Wl,-Map=$(AVR_DIR)/sur.map \
                -Wl,--section-start=.mmcu=0x910000 -Wl,--undefined=_mmcu
 
-$(AVR_ELF): $(CORE_SRC) $(AVR_SRC) $(FW_HDR) $(MAVGEN_C) tools/fw_size.py
+$(AVR_ELF): $(CORE_SRC) $(AVR_SRC) $(FW_HDR) $(MAVGEN_C) $(MIXGEN_H) tools/fw_size.py
 	@mkdir -p $(AVR_DIR)
 	avr-gcc $(AVR_CFLAGS) $(CORE_SRC) $(AVR_SRC) $(AVR_LDFLAGS) -o $@ -lm
 	avr-objcopy -O ihex -R .eeprom -R .mmcu $@ $(AVR_DIR)/sur.hex
@@ -87,9 +98,9 @@ firmware: $(AVR_ELF)
 
 # ---------------------------------------------------------------- native build (cffi)
 .PHONY: native native-asan
-native: $(SETUP_STAMP) $(MAVGEN_C)
+native: $(SETUP_STAMP) $(MAVGEN_C) $(MIXGEN_H)
 	$(PY) -m hil.backends.native_build --variant plain
-native-asan: $(SETUP_STAMP) $(MAVGEN_C)
+native-asan: $(SETUP_STAMP) $(MAVGEN_C) $(MIXGEN_H)
 	$(PY) -m hil.backends.native_build --variant asan
 
 # ---------------------------------------------------------------- planner hot loops (cffi)
@@ -146,7 +157,7 @@ FUZZ_S ?= 60
 FUZZ_RUNS ?= 0
 FUZZ_JOBS ?= 1
 .PHONY: fuzz
-fuzz: setup mavlink native
+fuzz: setup mavlink mixtable native
 	$(PY) -m hil.fuzz_campaign --seconds $(FUZZ_S) --runs $(FUZZ_RUNS) --parallel $(FUZZ_JOBS) --out $(BUILD)/fuzz
 
 .PHONY: flash

@@ -44,6 +44,8 @@ float pid_wrap_pi(float x);
 typedef struct { float azimuth_rad, r_m, h_m; } mix_unit_t;
 typedef struct {
     float b[6][8];
+    float nz_val[48];
+    uint8_t nz_row[48], nz_end[6], nz_gend[6];
     float t_max_n;
     float alpha_rad[4];
     float thrust_n[4];

@@ -68,13 +68,12 @@ def build(name: str, force: bool = False) -> Path:
     """Builds harness ``name`` when anything it depends on changed; returns the binary."""
     if name not in HARNESSES:
         raise FuzzBuildError(f"no harness {name!r} (have: {', '.join(HARNESSES)})")
-    native_build.ensure_mavlink()
+    native_build.ensure_generated()
     out = binary(name)
     if not force and out.exists() and out.stat().st_mtime >= max(p.stat().st_mtime for p in _inputs(name)):
         return out
     BIN.mkdir(parents=True, exist_ok=True)
-    incs = [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}", f"-I{native_build.PARTS}",
-            "-isystem", str(GEN / "c"), "-isystem", str(GEN / "c" / "sur")]
+    incs = native_build.include_flags()
     newest = max(p.stat().st_mtime for p in _inputs(name))
     objs = []
     for src in native_build.sources() + [FUZZ_SRC / f"fuzz_{name}.c"]:

@@ -171,6 +171,26 @@ def test_mixer_frame_table_is_sur_iv_and_its_matrix_matches():
     assert np.array([[m.b[r][c] for c in range(8)] for r in range(6)]) == pytest.approx(_frame_b(), abs=1e-6)
 
 
+def test_mixer_generated_table_is_the_pseudo_inverse_of_the_frame():
+    """The table mix_init loaded (tools/gen_mix.py's, through the native build) is numpy's
+    pinv of B from the frame, to float32 precision, and B M is the 6 x 6 identity."""
+    m = _mixer()
+    got = np.zeros((8, 6))
+    e0 = g0 = 0
+    for c in range(6):  # mix.h's encoding: row in bits 0-2, magnitude in 3-5, 0x80 negative
+        for e in range(e0, m.nz_end[c]):
+            r = m.nz_row[e]
+            g = g0 + (r >> 3 & 7)
+            assert g < m.nz_gend[c]
+            got[r & 7, c] = -m.nz_val[g] if r & 0x80 else m.nz_val[g]
+        e0, g0 = m.nz_end[c], m.nz_gend[c]
+    b = _frame_b()
+    want = np.linalg.pinv(b)
+    assert m.nz_end[5] == np.count_nonzero(np.abs(want) > 1e-6 * np.abs(want).max()) == 32
+    assert got == pytest.approx(want, rel=2e-7, abs=1e-9)  # float32: 2^-24 = 6e-8 relative
+    assert b @ got == pytest.approx(np.eye(6), abs=1e-5)
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6))
 def test_mixer_reproduces_any_feasible_wrench(parts):

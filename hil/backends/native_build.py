@@ -20,6 +20,8 @@ ROOT = Path(__file__).resolve().parents[2]
 FW = ROOT / "firmware" / "atmega2560"
 GEN = ROOT / "build" / "gen"
 NATIVE_H = FW / "port" / "native" / "native.h"
+MIX_TABLE_H = GEN / "fw" / "mix_table.h"  #: the mixer's tables (tools/gen_mix.py)
+GEN_MIX = ROOT / "tools" / "gen_mix.py"
 
 STRICT = ["-std=gnu99", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wdouble-promotion",
           "-Wstrict-prototypes", "-fPIC"]
@@ -40,7 +42,13 @@ def sources() -> list[Path]:
 
 
 def headers() -> list[Path]:
-    return sorted(FW.rglob("*.h")) + sorted(PARTS.glob("*.h")) + [GEN / "c" / "sur" / "mavlink.h"]
+    return sorted(FW.rglob("*.h")) + sorted(PARTS.glob("*.h")) + [GEN / "c" / "sur" / "mavlink.h", MIX_TABLE_H]
+
+
+def include_flags() -> list[str]:
+    """The core's include path (the Makefile's AVR_CFLAGS, for the native port)."""
+    return [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}", f"-I{PARTS}", f"-I{GEN / 'fw'}",
+            "-isystem", str(GEN / "c"), "-isystem", str(GEN / "c" / "sur")]
 
 
 def cdef_text() -> str:
@@ -53,6 +61,18 @@ def ensure_mavlink() -> None:
     if not (GEN / "c" / "sur" / "mavlink.h").exists():
         subprocess.run([sys.executable, str(ROOT / "tools" / "gen_mavlink.py"), "--xml",
                         str(ROOT / "firmware" / "protocol" / "sur.xml"), "--out", str(GEN)], check=True)
+
+
+def ensure_mix_table() -> None:
+    """(Re)generates the mixer's tables when missing or older than their generator."""
+    if not MIX_TABLE_H.exists() or MIX_TABLE_H.stat().st_mtime < GEN_MIX.stat().st_mtime:
+        subprocess.run([sys.executable, str(GEN_MIX), "--out", str(MIX_TABLE_H)], check=True)
+
+
+def ensure_generated() -> None:
+    """The generated code the core compiles against: MAVLink headers, the mixer's tables."""
+    ensure_mavlink()
+    ensure_mix_table()
 
 
 def built_module(variant: str) -> Path | None:
@@ -71,7 +91,7 @@ def up_to_date(variant: str) -> bool:
 
 def build(variant: str = "plain", force: bool = False) -> Path:
     """Builds the variant if anything changed; returns the extension's path."""
-    ensure_mavlink()
+    ensure_generated()
     if not force and up_to_date(variant):
         return built_module(variant)
     from cffi import FFI
@@ -80,8 +100,7 @@ def build(variant: str = "plain", force: bool = False) -> Path:
     out: Path = v["dir"]
     obj_dir = out / "obj"
     obj_dir.mkdir(parents=True, exist_ok=True)
-    incs = [f"-I{FW}", f"-I{FW / 'core'}", f"-I{FW / 'port' / 'native'}", f"-I{PARTS}",
-            "-isystem", str(GEN / "c"), "-isystem", str(GEN / "c" / "sur")]
+    incs = include_flags()
     objs = []
     for src in sources():
         obj = obj_dir / (src.stem + ".o")

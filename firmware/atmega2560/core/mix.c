@@ -5,63 +5,28 @@
 #include <math.h>
 #include <string.h>
 #include "fmath.h"
+#include "mix_table.h" /* generated: tools/gen_mix.py */
 
 #define PI_F 3.14159265358979f
-#define DEG(d) ((float)(d) * (PI_F / 180.0f))
 #define T_EPS_N 0.01f /* below this a unit is off and its servo stays */
 #define US_PER_RAD (1000.0f / PI_F) /* a servo's pulse: 1000 us over its pi of travel */
-#define MIX_SAME 1e-5f /* entries of a column this close (relative) are one magnitude */
 
 /* nz_row packs a row and a magnitude index in 3 bits each */
 typedef char mix_rows_fit[2u * MIX_UNITS <= 8u ? 1 : -1];
-
-/* The geometry of SUR IV (DESIGN.md): front-right, rear-right, rear-left, front-left. */
-static const SUR_FLASH mix_unit_t frame[MIX_UNITS] = {
-    {DEG(45), 0.16f, 0.08f},
-    {DEG(135), 0.16f, 0.08f},
-    {DEG(225), 0.16f, 0.08f},
-    {DEG(315), 0.16f, 0.08f},
-};
+typedef char mix_tab_fits[MIX_TAB_NNZ <= 2u * MIX_UNITS * MIX_AXES ? 1 : -1];
 
 void mix_frame(uint8_t i, mix_unit_t *u)
 {
-    *u = frame[i < MIX_UNITS ? i : 0];
+    *u = mix_tab_frame[i < MIX_UNITS ? i : 0];
 }
 
-/* Column j of B: the wrench of a unit force in component j. */
-static void column(uint8_t j, float col[MIX_AXES])
+/* n bytes from a table in SUR_FLASH (a plain loop: memcpy would read RAM on the AVR). */
+static void copy_table(void *dst, const SUR_FLASH void *src, uint16_t n)
 {
-    mix_unit_t u = frame[j / 2u];
-    float s = sinf(u.azimuth_rad), c = cosf(u.azimuth_rad);
-    if ((j & 1u) == 0) { /* tangential: force t = (-s, c, 0) at r = (R c, R s, h); r x t */
-        col[0] = -s; col[1] = c; col[2] = 0.0f;
-        col[3] = -u.h_m * c; col[4] = -u.h_m * s; col[5] = u.r_m;
-    } else {             /* vertical: force z = (0, 0, 1); r x z */
-        col[0] = 0.0f; col[1] = 0.0f; col[2] = 1.0f;
-        col[3] = u.r_m * s; col[4] = -u.r_m * c; col[5] = 0.0f;
-    }
-}
-
-/* In each column, the entries of one magnitude (the frame's symmetry: within MIX_SAME of
- * each other) share one product |m| w_k, each added with its sign: nz_val becomes the
- * distinct magnitudes (in place: never more of them than entries read), nz_row gets which. */
-static F_NOINLINE void group(mix_t *x)
-{
-    uint8_t e = 0, ng = 0;
-    for (uint8_t c = 0; c < MIX_AXES; c++) {
-        uint8_t g0 = ng;
-        for (; e < x->nz_end[c]; e++) {
-            float v = x->nz_val[e], mag = f_abs(v);
-            uint8_t g = g0;
-            while (g < ng && !(f_abs(x->nz_val[g] - mag) <= MIX_SAME * mag)) {
-                g++;
-            }
-            if (g == ng) {
-                x->nz_val[ng++] = mag;
-            }
-            x->nz_row[e] = (uint8_t)(x->nz_row[e] | (uint8_t)((g - g0) << 3) | (v < 0.0f ? MIX_NZ_NEG : 0u));
-        }
-        x->nz_gend[c] = ng;
+    uint8_t *d = dst;
+    const SUR_FLASH uint8_t *s = src;
+    while (n-- > 0u) {
+        *d++ = *s++;
     }
 }
 
@@ -79,88 +44,11 @@ int mix_init(mix_t *x, float t_max_n)
     for (uint8_t i = 0; i < MIX_UNITS; i++) {
         x->alpha_rad[i] = PI_F / 2.0f;
     }
-    float (*b)[2u * MIX_UNITS] = x->b;
-    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
-        float col[MIX_AXES];
-        column(j, col);
-        for (uint8_t r = 0; r < MIX_AXES; r++) {
-            b[r][j] = col[r];
-        }
-    }
-    /* a = B B^T | I, Gauss-Jordan with partial pivoting -> (B B^T)^-1 */
-    float a[MIX_AXES][2u * MIX_AXES];
-    for (uint8_t r = 0; r < MIX_AXES; r++) {
-        for (uint8_t c = 0; c < MIX_AXES; c++) {
-            float acc = 0.0f;
-            for (uint8_t k = 0; k < 2u * MIX_UNITS; k++) {
-                acc += b[r][k] * b[c][k];
-            }
-            a[r][c] = acc;
-            a[r][MIX_AXES + c] = (r == c) ? 1.0f : 0.0f;
-        }
-    }
-    for (uint8_t p = 0; p < MIX_AXES; p++) {
-        uint8_t best = p;
-        for (uint8_t r = (uint8_t)(p + 1u); r < MIX_AXES; r++) {
-            if (f_abs(a[r][p]) > f_abs(a[best][p])) {
-                best = r;
-            }
-        }
-        if (f_abs(a[best][p]) < 1e-6f) {
-            return -1;
-        }
-        if (best != p) {
-            for (uint8_t c = 0; c < 2u * MIX_AXES; c++) {
-                float t = a[p][c];
-                a[p][c] = a[best][c];
-                a[best][c] = t;
-            }
-        }
-        float inv = 1.0f / a[p][p];
-        for (uint8_t c = 0; c < 2u * MIX_AXES; c++) {
-            a[p][c] *= inv;
-        }
-        for (uint8_t r = 0; r < MIX_AXES; r++) {
-            if (r != p && a[r][p] != 0.0f) {
-                float f = a[r][p];
-                for (uint8_t c = 0; c < 2u * MIX_AXES; c++) {
-                    a[r][c] -= f * a[p][c];
-                }
-            }
-        }
-    }
-    /* M = B^T (B B^T)^-1, kept only as its non-zero entries */
-    float m[2u * MIX_UNITS][MIX_AXES];
-    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
-        for (uint8_t c = 0; c < MIX_AXES; c++) {
-            float acc = 0.0f;
-            for (uint8_t k = 0; k < MIX_AXES; k++) {
-                acc += b[k][j] * a[k][MIX_AXES + c];
-            }
-            m[j][c] = acc;
-        }
-    }
-    /* The non-zero entries: what the symmetry makes 0 comes out below 1e-6 of the largest. */
-    float big = 0.0f;
-    for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
-        for (uint8_t c = 0; c < MIX_AXES; c++) {
-            if (f_abs(m[j][c]) > big) {
-                big = f_abs(m[j][c]);
-            }
-        }
-    }
-    uint8_t n = 0;
-    for (uint8_t c = 0; c < MIX_AXES; c++) {
-        for (uint8_t j = 0; j < 2u * MIX_UNITS; j++) {
-            if (f_abs(m[j][c]) > 1e-6f * big) {
-                x->nz_val[n] = m[j][c];
-                x->nz_row[n] = j;
-                n++;
-            }
-        }
-        x->nz_end[c] = n;
-    }
-    group(x);
+    copy_table(x->b, mix_tab_b, sizeof mix_tab_b);
+    copy_table(x->nz_val, mix_tab_nz_val, sizeof mix_tab_nz_val);
+    copy_table(x->nz_row, mix_tab_nz_row, sizeof mix_tab_nz_row);
+    copy_table(x->nz_end, mix_tab_nz_end, sizeof mix_tab_nz_end);
+    copy_table(x->nz_gend, mix_tab_nz_gend, sizeof mix_tab_nz_gend);
     return 0;
 }
 

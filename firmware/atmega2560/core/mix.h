@@ -5,9 +5,10 @@
  * pushes with thrust T_i >= 0 along a nozzle that its servo turns in the vertical plane
  * through the tangent t_i = (-sin psi_i, cos psi_i, 0): F_i = T_i (cos a_i t_i + sin a_i z_B),
  * a_i in [0, pi] (0: along +t_i, pi/2: straight down, pi: along -t_i). So each unit gives a
- * 2D force (tangential f_t, vertical f_z >= 0). The frame table (mix.c) holds the geometry;
- * the 6 x 8 effectiveness matrix B (wrench = B u, u = (f_t0, f_z0, ..., f_t3, f_z3)) and its
- * pseudo-inverse M = B^T (B B^T)^-1 are built from it at init (6 x 6 Gauss-Jordan, once).
+ * 2D force (tangential f_t, vertical f_z >= 0). The frame table (tools/gen_mix.py) holds the
+ * geometry; the 6 x 8 effectiveness matrix B (wrench = B u, u = (f_t0, f_z0, ..., f_t3, f_z3))
+ * and its pseudo-inverse M = B^T (B B^T)^-1 are computed from it at build time (float64,
+ * rounded to float; build/gen/fw/mix_table.h, in flash) and copied at init.
  *
  * Per step: u = M w over M's non-zero entries, a wrench part's column at a time, one
  * product per distinct magnitude in the column (the frame's symmetry: 6 products and 24
@@ -52,8 +53,8 @@ typedef struct {
     uint8_t sat_pos, sat_neg;          /* bit j: axis j saturated in + / - direction */
 } mix_t;
 
-/* Builds B from the frame table and its pseudo-inverse. Returns 0, or -1 when B B^T is
- * singular (a broken frame table). */
+/* Loads B and its pseudo-inverse from the generated tables. Returns 0 (a singular B B^T fails
+ * the build instead). */
 int mix_init(mix_t *x, float t_max_n);
 
 /* Sets T_max and what the step derives from it (its square, the motors' us per N). */
