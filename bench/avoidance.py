@@ -92,10 +92,11 @@ def markdown(camp: dict | None, paper: dict | None) -> str:
         for part, what in (("seen", "geometries the camera sees coming"), ("blind", f"blind geometries {BLIND}"),
                            ("all", "all geometries")):
             lines += [f"## {what}", "", _md(camp[part]).split("\n", 2)[2]]
-        lines += ["## Per geometry", "", "| geometry | method | trials | collided |", "|---|---|---|---|"]
+        lines += ["## Per geometry", "", "| geometry | method | trials | collided | before the mission was complete |",
+                  "|---|---|---|---|---|"]
         for g, c in camp["per_geometry"].items():
             for m in c["methods"]:
-                lines.append(f"| {g} | {m['method']} | {m['n']} | {m['collided']} |")
+                lines.append(f"| {g} | {m['method']} | {m['n']} | {m['collided']} | {m['collided_in_mission']} |")
         lines.append("")
     if paper:
         lines += ["## The paper's scenarios (camera rendered, native build)", "",

@@ -68,6 +68,7 @@ typedef struct {
     float radius_m, half_height_m, sigma_pos_m, sigma_vel_mps;
     uint32_t t_ms;
     uint8_t id, flags;
+    uint8_t n;
     bool used;
     bool lost;
 } obst_t;

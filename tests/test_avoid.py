@@ -150,13 +150,14 @@ def cfg(u, mode=1, k=1.5):
     return c
 
 
-def put_obstacle(tab, i, x, y, z, vx, vy, r=0.125, hh=0.125, sv=0.0, t_ms=0, oid=0, flags=None):
-    """flags: SUR_OBSTACLE_FLAGS (1 = DYNAMIC); by default DYNAMIC when it moves."""
+def put_obstacle(tab, i, x, y, z, vx, vy, r=0.125, hh=0.125, sv=0.0, t_ms=0, oid=0, flags=None, n=255):
+    """flags: SUR_OBSTACLE_FLAGS (1 = DYNAMIC); by default DYNAMIC when it moves. n: the
+    track's reports (by default a mature track)."""
     o = tab.o[i]
     o.p = [x, y, z]
     o.v = [vx, vy, 0.0]
     o.radius_m, o.half_height_m, o.sigma_pos_m, o.sigma_vel_mps = r, hh, 0.0, sv
-    o.t_ms, o.id, o.used = t_ms, oid, True
+    o.t_ms, o.id, o.used, o.n = t_ms, oid, True, n
     o.flags = (1 if math.hypot(vx, vy) > 0.0 else 0) if flags is None else flags
 
 
@@ -323,3 +324,57 @@ def test_an_old_entry_swells_at_most_by_the_cap_and_one_outside_the_pool_is_no_o
     u.lib.avoid_init(a)
     u.lib.avoid_update(a, c, tab, r, 2.5, 1.5, 0.3, 0.3, 15000, 0.08)
     assert a.active and a.t_zone < 20.0
+
+
+def _decide(u, tab, mode=2, k=1.5, des=(1.0, 0.0)):
+    a = u.ffi.new("avoid_t *")
+    u.lib.avoid_init(a)
+    r = u.ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": des[0], "des_y": des[1],
+                                       "des_yaw": math.atan2(des[1], des[0]), "des_speed": 0.15})
+    u.lib.avoid_update(a, cfg(u, mode=mode, k=k), tab, r, 3.0, 0.0, 0.2, 0.2, 0, 0.08)
+    return a
+
+
+def test_a_young_track_starts_no_manoeuvre_but_an_emergency(u):
+    """The crossing-at-90 collisions: a manoeuvre decided on a track of 3-6 reports took the
+    camera's first velocity guess (-0.06, 0.02 m/s for a true 0, 0.10), passed ahead of the
+    obstacle, lost it from view and rejoined the track across its path. Below AVOID_MATURE_N
+    = 10 reports (0.5 s at 20 Hz) a conflict is only watched, by both methods; an emergency
+    is acted on at once."""
+    ffi = u.ffi
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    for mode in (1, 2):                             # timing (k large: it would act now), immediate
+        got = {}
+        for n in (1, 9, 10):
+            put_obstacle(tab, 0, 1.5, 0.0, 0.2, -0.05, 0.0, n=n)
+            a = _decide(u, tab, mode=mode, k=10.0)
+            got[n] = (a.state, a.active)
+        assert got[1] == got[9] == (1, False)       # watched
+        assert got[10] == (2, True)                 # avoided
+    put_obstacle(tab, 0, 0.75, 0.0, 0.2, -0.05, 0.0, n=1)   # 0.355 m to the zone, 2 s
+    a = _decide(u, tab, mode=1, k=1.5)
+    assert (a.state, a.active) == (3, True)         # emergency: at once, young or not
+
+
+@pytest.mark.parametrize("vy", [0.10, -0.10, 0.05])
+def test_a_crossing_obstacle_is_passed_behind(u, vy):
+    """Both sides free: an obstacle crossing the course (faster than AVOID_CROSS_MPS = 0.03 m/s
+    across it) is passed on the side it comes from, behind it, where it stays in view; one on
+    the course (head-on) on the side nearer the desired heading."""
+    ffi = u.ffi
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    y0 = -0.85 if vy > 0 else 0.85                  # it comes from -y moving +y, or the mirror
+    put_obstacle(tab, 0, 1.25, y0, 0.2, 0.0, vy)
+    a = _decide(u, tab)
+    assert a.active and a.state == 2
+    assert a.side == (-1 if vy > 0 else 1)          # towards where it comes from
+    assert (a.yaw_cmd < 0) == (vy > 0)
+    # the nearer side alone would have passed ahead of it: that boundary turns less
+    t_behind, t_ahead = (a.t_left, a.t_right) if vy > 0 else (a.t_right, a.t_left)
+    assert t_ahead < t_behind
+    # head-on, 0.1 m off the course, crossing at 0.02 m/s: the nearer side (away from it)
+    put_obstacle(tab, 0, 1.3, 0.1, 0.2, -0.1, 0.02)
+    a = _decide(u, tab)
+    assert a.active and a.side == -1 and a.yaw_cmd < 0

@@ -280,6 +280,7 @@ def test_bench_campaign_smoke_on_a_local_cluster(tmp_path):
     assert res["full_grid"]["runs"] == 630 * 300 + 13 * 300
     rows = read_rows(tmp_path / "w1" / "static.campaign" / "trials.csv")
     assert len(rows) == 1 and float(rows[0]["min_clearance_m"]) < 0 and rows[0]["collisions"] == "1"
+    assert rows[0]["collisions_after_complete"] == "0"                 # it never completed
     assert rows[0]["sim.duration_s"] == "18.0"
 
 
@@ -319,23 +320,27 @@ def test_combine_pools_methods_and_pairs_over_campaigns(tmp_path):
     head = ["trial", "speed", "variant", "seed", "result", "collisions", "extra_path_m", "extra_time_s", "avoid",
             "cell", "error"]
 
-    def write(d, rows):
+    def write(d, rows, cols=head):
         d.mkdir()
         with open(d / "trials.csv", "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(head)
+            w.writerow(cols)
             w.writerows(rows)
     a = [[i, "0.10", "timing k=1.5", i + 1, "complete", 0, float(i + 1), 1.0, "timing", 0, ""] for i in range(6)]
     a += [[i, "0.10", "immediate", i + 1, "collision" if i == 0 else "complete", int(i == 0), 1.5 * (i + 1), 2.0,
            "immediate", 1, ""] for i in range(6)]
     a += [[0, "0.05", "immediate", 1, "error", "", "", "", "immediate", 2, "boom"]]   # no timing partner
     write(tmp_path / "a", a)
-    write(tmp_path / "b", [[i, "0.10", "none", i + 1, "collision", 1, 0.0, 0.0, "none", 0, ""] for i in range(4)])
+    # b's rows say when the contacts began: trials 1 and 3 only after the mission was complete
+    write(tmp_path / "b", [[i, "0.10", "none", i + 1, "collision", 1, i % 2, 0.0, 0.0, "none", 0, ""] for i in range(4)],
+          head[:6] + ["collisions_after_complete"] + head[6:])
     res = combine([tmp_path / "a", tmp_path / "b"])
     m = {x["method"]: x for x in res["methods"]}
     assert (m["immediate"]["n"], m["immediate"]["collided"], m["immediate"]["errors"]) == (6, 1, 1)
     assert (m["immediate"]["ci_low"], m["immediate"]["ci_high"]) == wilson(1, 6)
     assert (m["none"]["n"], m["none"]["rate"]) == (4, 1.0) and m["timing k=1.5"]["collided"] == 0
+    assert m["none"]["collided_in_mission"] == 2 and m["immediate"]["collided_in_mission"] == 1  # a: no column
+    assert (m["none"]["in_mission_ci_low"], m["none"]["in_mission_ci_high"]) == wilson(2, 4)
     p = {x["metric"]: x for x in res["paired"]}
     assert p["extra_path_m"]["n"] == 6 and p["extra_path_m"]["p"] == pytest.approx(0.03125)
     assert p["extra_path_m"]["rel_reduction"] == pytest.approx(1 - 3.5 / 5.25)

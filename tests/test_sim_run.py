@@ -16,6 +16,7 @@ import pytest
 from hil import cli
 from hil.scenario import load, loads
 from hil.sim.backend import Backend
+from hil.campaign.trial import collisions_after_complete
 from hil.sim.run import run_world
 from sur import dialect
 
@@ -347,6 +348,23 @@ def test_bookkeeping_collision_counts_separate_contacts(tmp_path):
     _, rows = read_csv(tmp_path / "truth.csv")
     closest = min(math.dist([float(v) for v in r[1:4]], (1.0, 0.2, 0.05)) for r in rows)
     assert rep["min_clearance_m"] == pytest.approx(closest - 0.37, abs=0.005) and rep["min_clearance_m"] < 0
+    first = next(float(r[0]) for r in rows if math.dist([float(v) for v in r[1:4]], (1.0, 0.2, 0.05)) < 0.37)
+    (c,) = rep["collisions_at"]
+    assert c["obstacle"] == 0 and c["t_s"] == pytest.approx(first, abs=0.021)   # truth.csv: 50 Hz
+    assert c["t_s"] < rep["mission_complete_t_s"] and collisions_after_complete(rep) == 0
+
+
+def test_bookkeeping_a_contact_after_the_mission_is_told_apart(tmp_path):
+    """An obstacle that sweeps the robot's line after the mission was complete: one contact,
+    after it (the campaign counts it apart: collisions_after_complete)."""
+    text = STANDIN_SCENARIO.replace("position_m = [1.5, 0.6, 0.05]",
+                                    "path = [[0.0, 0.0, 1.2, 0.05], [12.0, 0.0, 1.2, 0.05], [13.0, 0.0, 0.0, 0.05], "
+                                    "[16.0, 2.5, 0.0, 0.05]]")
+    scn = loads(text, tmp_path / "standin.toml")
+    rep = run_world(scn, Backend(StandInRobot(swim_s=6.0), "stand-in"), tmp_path)
+    assert rep["result"] == "collision" and rep["collisions"] == 1
+    (c,) = rep["collisions_at"]
+    assert rep["mission_complete_t_s"] < c["t_s"] < 16.0 and collisions_after_complete(rep) == 1
 
 
 def test_bookkeeping_faults_fire_at_their_times(tmp_path):

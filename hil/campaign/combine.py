@@ -24,7 +24,8 @@ from .stats import paired_test, wilson
 
 __all__ = ["combine", "main"]
 
-FIGURE_COLUMNS = {"trial", "seed", "result", "min_clearance_m", "collisions", "path_length_m", "mission_time_s",
+FIGURE_COLUMNS = {"trial", "seed", "result", "min_clearance_m", "collisions", "collisions_after_complete",
+                  "path_length_m", "mission_time_s",
                   "extra_path_m", "extra_time_s", "sim_time_s", "targets_reached", "targets", "contacts", "avoid",
                   "params_unanswered", "cell", "error", "overrides", "wall_time_s", "cpu_time_s"}
 
@@ -34,7 +35,7 @@ def _f(v):
 
 
 def combine(dirs) -> dict:
-    by_method = defaultdict(lambda: {"n": 0, "collided": 0, "errors": 0})
+    by_method = defaultdict(lambda: {"n": 0, "collided": 0, "in_mission": 0, "errors": 0})
     pairs = defaultdict(lambda: {"extra_path_m": ([], []), "extra_time_s": ([], [])})
     for d in dirs:
         with open(Path(d) / "trials.csv") as f:
@@ -53,6 +54,8 @@ def combine(dirs) -> dict:
             else:
                 g["n"] += 1
                 g["collided"] += int((_f(r["collisions"]) or 0) > 0)
+                # a contact that began before the mission was complete (older rows: every contact)
+                g["in_mission"] += int((_f(r["collisions"]) or 0) > (_f(r.get("collisions_after_complete")) or 0))
             g.setdefault("avoid", r["avoid"])
             ctx = (str(d),) + tuple(r[c] for c in ctx_cols)
             cells[ctx].setdefault(m, {})[r["trial"]] = r
@@ -71,7 +74,9 @@ def combine(dirs) -> dict:
     methods = []
     for m, g in by_method.items():
         lo, hi = wilson(g["collided"], g["n"])
+        mlo, mhi = wilson(g["in_mission"], g["n"])
         methods.append({"method": m, "avoid": g.get("avoid"), "n": g["n"], "collided": g["collided"],
+                        "collided_in_mission": g["in_mission"], "in_mission_ci_low": mlo, "in_mission_ci_high": mhi,
                         "errors": g["errors"], "rate": g["collided"] / g["n"] if g["n"] else math.nan,
                         "ci_low": lo, "ci_high": hi})
     paired = []
@@ -86,10 +91,11 @@ def _md(res) -> str:
         return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else (
             f"{v:.4g}" if isinstance(v, float) else str(v))
     L = [f"# Pooled over {len(res['campaigns'])} campaigns", "", "| method | trials | collided | rate | Wilson 95 % | "
-         "errors |", "|---|---|---|---|---|---|"]
+         "collided before the mission was complete | Wilson 95 % | errors |", "|---|---|---|---|---|---|---|---|"]
     for m in res["methods"]:
         L.append(f"| {m['method']} | {m['n']} | {m['collided']} | {f(m['rate'])} | {f(m['ci_low'])} .. "
-                 f"{f(m['ci_high'])} | {m['errors']} |")
+                 f"{f(m['ci_high'])} | {m['collided_in_mission']} | {f(m['in_mission_ci_low'])} .. "
+                 f"{f(m['in_mission_ci_high'])} | {m['errors']} |")
     L += ["", "| timing | immediate | metric | pairs | mean timing | mean immediate | relative reduction | p | note |",
           "|---|---|---|---|---|---|---|---|---|"]
     for p in res["paired"]:

@@ -26,7 +26,7 @@ __all__ = ["write_report", "cell_summary", "paired_rows", "SUMMARY_COLUMNS", "PA
 
 RESULTS = ("complete", "collision", "timeout", "fault", "error")
 SUMMARY_STATS = ["avoid", "trials", "errors", "n", "collided", "collision_rate", "collision_ci_low",
-                 "collision_ci_high", "clearance_p5_m", "clearance_p50_m", "clearance_p95_m", "mean_extra_path_m",
+                 "collision_ci_high", "collided_in_mission", "clearance_p5_m", "clearance_p50_m", "clearance_p95_m", "mean_extra_path_m",
                  "mean_extra_time_s", "mean_path_length_m", "mean_mission_time_s"] + [f"n_{r}" for r in RESULTS]
 PAIRED_COLUMNS = ["timing", "immediate", "context", "metric", "n", "mean_timing", "mean_immediate",
                   "rel_reduction", "mean_diff", "median_diff", "wilcoxon_stat", "p", "note"]
@@ -48,6 +48,12 @@ def _rate(rows):
     return len(ran), hit, (hit / len(ran) if ran else math.nan), lo, hi
 
 
+def _hit_in_mission(rows) -> int:
+    """Trials with a contact that began before the mission was complete (or without one)."""
+    return sum(1 for r in rows if r["result"] != "error"
+               and (r.get("collisions") or 0) > (r.get("collisions_after_complete") or 0))
+
+
 def cell_summary(camp: Campaign, rows: list[dict]) -> list[dict]:
     by_cell = defaultdict(list)
     for r in rows:
@@ -60,6 +66,7 @@ def cell_summary(camp: Campaign, rows: list[dict]) -> list[dict]:
         counts = Counter(r["result"] for r in rs)
         s = {"cell": cell.index, **cell.coords, "avoid": cell.avoid, "trials": len(rs), "errors": counts["error"],
              "n": n, "collided": hit, "collision_rate": rate, "collision_ci_low": lo, "collision_ci_high": hi,
+             "collided_in_mission": _hit_in_mission(rs),
              "clearance_p5_m": p5, "clearance_p50_m": p50, "clearance_p95_m": p95,
              "mean_extra_path_m": _mean([r.get("extra_path_m") for r in rs]),
              "mean_extra_time_s": _mean([r.get("extra_time_s") for r in rs]),
@@ -134,7 +141,10 @@ def _methods(camp: Campaign, rows) -> list[dict]:
     out = []
     for m in order:
         n, hit, rate, lo, hi = _rate(groups[m])
+        hm = _hit_in_mission(groups[m])
+        hlo, hhi = wilson(hm, n)
         out.append({"method": m, "n": n, "collided": hit, "rate": rate, "ci_low": lo, "ci_high": hi,
+                    "collided_in_mission": hm, "in_mission_ci_low": hlo, "in_mission_ci_high": hhi,
                     "errors": sum(1 for r in groups[m] if r["result"] == "error")})
     return out
 
@@ -256,10 +266,12 @@ def write_report(camp: Campaign, rows: list[dict], baseline_rows: list[dict], ou
         L += ["Parameters the robot did not answer (PARAM_SET without PARAM_VALUE: unknown to this firmware, "
               "so they had no effect): " + ", ".join(f"{k} ({v} runs)" for k, v in sorted(unanswered.items())), ""]
     L += ["## Collision rate per method (pooled over the other axes)", "",
-          "| method | trials | collided | rate | Wilson 95 % | errors |", "|---|---|---|---|---|---|"]
+          "| method | trials | collided | rate | Wilson 95 % | collided before the mission was complete | Wilson 95 % "
+          "| errors |", "|---|---|---|---|---|---|---|---|"]
     for m in methods:
         L.append(f"| {m['method']} | {m['n']} | {m['collided']} | {_fmt(m['rate'])} | "
-                 f"{_fmt(m['ci_low'])} .. {_fmt(m['ci_high'])} | {m['errors']} |")
+                 f"{_fmt(m['ci_low'])} .. {_fmt(m['ci_high'])} | {m['collided_in_mission']} | "
+                 f"{_fmt(m['in_mission_ci_low'])} .. {_fmt(m['in_mission_ci_high'])} | {m['errors']} |")
     L += ["", "## Timing against immediate (paired over the same seeds)", ""]
     if paired:
         L += ["| timing | immediate | context | metric | pairs | mean timing | mean immediate | relative reduction "

@@ -10,11 +10,18 @@ from __future__ import annotations
 
 import time
 
-__all__ = ["run_trial", "FIGURES", "TrialTimeout", "stalled_trial"]
+__all__ = ["run_trial", "FIGURES", "TrialTimeout", "stalled_trial", "collisions_after_complete"]
 
 #: the report's figures a row carries, in trials.csv order (after trial, the cell, seed)
-FIGURES = ("result", "min_clearance_m", "collisions", "path_length_m", "mission_time_s", "sim_time_s",
+FIGURES = ("result", "min_clearance_m", "collisions", "collisions_after_complete", "path_length_m", "mission_time_s", "sim_time_s",
            "targets_reached", "targets", "contacts", "avoid", "params_unanswered")
+
+
+def collisions_after_complete(rep: dict) -> int:
+    """The report's contacts that began after the mission was complete (the robot surfacing at
+    its last point, thrusters off: what comes at it then is not an encounter it swam into)."""
+    done_t = rep.get("mission_complete_t_s")
+    return 0 if done_t is None else sum(1 for c in rep.get("collisions_at", []) if c["t_s"] > done_t)
 
 
 class TrialTimeout(Exception):
@@ -39,6 +46,7 @@ def run_trial(base: str, overrides: list, seed: int, timeout_s: float, out_dir: 
         params = rep.get("host", {}).get("params", {})
         row.update({
             "result": rep["result"], "min_clearance_m": rep["min_clearance_m"], "collisions": rep["collisions"],
+            "collisions_after_complete": collisions_after_complete(rep),
             "path_length_m": rep["path_length_m"], "mission_time_s": rep["mission_time_s"],
             "sim_time_s": rep["sim_time_s"],
             "targets_reached": sum(1 for t in rep["targets"] if t["reached"]), "targets": len(rep["targets"]),

@@ -133,6 +133,7 @@ class _Recorder:
         self.obstacles: list[tuple] = []
         self.min_clearance = math.inf
         self.collisions = 0
+        self.collision_t: list[tuple[float, int]] = []   # (t, obstacle) of each contact's start
         self._in_contact = [False] * len(world.env.obstacles)
         self.window_open = False
         self.path_length = 0.0
@@ -177,6 +178,7 @@ class _Recorder:
                 if c < 0.0 and not self._in_contact[i]:
                     self._in_contact[i] = True
                     self.collisions += 1
+                    self.collision_t.append((w.t, i))
                 elif c > RELEASE_M:
                     self._in_contact[i] = False
         if self.window_open:
@@ -427,6 +429,7 @@ def run_world(scn: Scenario, backend: Backend, out_dir, camera=None, progress=No
         "mission_time_s": None if mission_time is None else round(mission_time, 6),
         "min_clearance_m": round(rec.min_clearance, 6) if math.isfinite(rec.min_clearance) else None,
         "collisions": rec.collisions,
+        "collisions_at": [{"t_s": round(t, 6), "obstacle": i} for t, i in rec.collision_t],
         "contacts": world.env.contacts, "contacts_by_surface": dict(world.env.contacts_by_surface),
         "end_position_error_m": end_err,
         "firmware": {"step_cycles_max": max(steps) if steps else None,

@@ -301,6 +301,7 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
     w->conflicts = conflicts;
     w->prim_id = o->id;
     w->prim_flags = o->flags;
+    w->prim_n = o->n;
     w->prim_z = o->p[2];
     w->prim_hh = o->half_height_m;
     w->s_t[0] = w->s_t[1] = -2.0f;
@@ -351,7 +352,11 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     if (f0 != f1) {
         want = f1 ? 1 : -1;
     } else if (f0) {
-        want = s_dev[1] < s_dev[0] ? 1 : -1;
+        /* both free: behind an obstacle that crosses the course (it stays in the camera's
+         * view; ahead of it the robot turns its back on it and rejoins the track, blind,
+         * across its path), else the side nearer the desired heading */
+        float cr = w->r.des_x * pg->oy - w->r.des_y * pg->ox;
+        want = f_abs(cr) > AVOID_CROSS_MPS ? (cr > 0.0f ? -1 : 1) : (s_dev[1] < s_dev[0] ? 1 : -1);
     } else if (s_t[0] > -2.0f || s_t[1] > -2.0f) {
         want = s_t[1] > s_t[0] ? 1 : -1; /* the least bad */
     } else {
@@ -395,7 +400,8 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     uint8_t zone;
     if (pg->h2 <= 0.0f || prim_t <= t_side) {
         zone = SUR_AVOID_STATE_EMERGENCY;
-    } else if (c->mode == AVOID_MODE_IMMEDIATE || prim_t <= c->k_timing * tmax) {
+    } else if ((c->mode == AVOID_MODE_IMMEDIATE || prim_t <= c->k_timing * tmax) && w->prim_n >= AVOID_MATURE_N) {
+        /* (a young track's velocity is the camera's first guess: its side would be a guess) */
         zone = SUR_AVOID_STATE_AVOID;
     } else {
         zone = SUR_AVOID_STATE_WATCH;

@@ -73,6 +73,9 @@
 #define AVOID_LOOK_S 2.0f        /* a candidate velocity must keep the robot in the volume this long */
 #define AVOID_EXTRAP_S 10.0f     /* an unseen obstacle moves on with its velocity this long at most */
 #define AVOID_EPS_MPS 0.01f      /* a boundary velocity is aimed this far outside the cone */
+#define AVOID_CROSS_MPS 0.03f    /* an obstacle crossing the course faster than this is passed
+                                  * behind when both sides are free */
+#define AVOID_MATURE_N 10u        /* a track of fewer reports starts no manoeuvre but an emergency */
 #define AVOID_FLIP_N 3u           /* ... or it is blocked and the other free for this many updates */
 
 enum { AVOID_MODE_NONE = 0, AVOID_MODE_TIMING = 1, AVOID_MODE_IMMEDIATE = 2 };
@@ -114,7 +117,7 @@ typedef struct {
     float tl, trr;
     float prim_z, prim_hh;
     int8_t prim;
-    uint8_t conflicts, prim_id, prim_flags;
+    uint8_t conflicts, prim_id, prim_flags, prim_n;
     uint8_t stage, k, obst_k;
     bool skip;                   /* the target is occupied (confirmed) */
 } avoid_work_t;

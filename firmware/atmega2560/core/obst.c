@@ -141,6 +141,7 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
     slot->sigma_vel_mps = r->sigma_vel;
     slot->t_ms = r->time_boot_ms;
     slot->id = r->id;
+    slot->n = fresh ? 1u : (uint8_t)(slot->n + (slot->n < 255u));
     float sp2 = slot->v[0] * slot->v[0] + slot->v[1] * slot->v[1];
     /* DYNAMIC: the camera says so (its speed against its velocity's sigma) and the filtered
      * speed is above OBST_DYNAMIC_MPS and 4 sigma_v; a young track's noisy first velocity is

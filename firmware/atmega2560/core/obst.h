@@ -53,6 +53,7 @@ typedef struct {
     float radius_m, half_height_m, sigma_pos_m, sigma_vel_mps;
     uint32_t t_ms;             /* autopilot time of its frame */
     uint8_t id, flags;
+    uint8_t n;                 /* reports in the track (255: at least) */
     bool used;
     bool lost;                 /* the camera reported the track lost: kept only out of view */
 } obst_t;
