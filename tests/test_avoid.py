@@ -338,9 +338,9 @@ def _decide(u, tab, mode=2, k=1.5, des=(1.0, 0.0)):
 def test_a_young_track_starts_no_manoeuvre_but_an_emergency(u):
     """The crossing-at-90 collisions: a manoeuvre decided on a track of 3-6 reports took the
     camera's first velocity guess (-0.06, 0.02 m/s for a true 0, 0.10), passed ahead of the
-    obstacle, lost it from view and rejoined the track across its path. Below AVOID_MATURE_N
-    = 10 reports (0.5 s at 20 Hz) a conflict is only watched, by both methods; an emergency
-    is acted on at once."""
+    obstacle, lost it from view and rejoined the track across its path. A moving track (over
+    AVOID_CROSS_MPS) of fewer than AVOID_MATURE_N = 10 reports (0.5 s at 20 Hz) is only
+    watched, by both methods; an emergency is acted on at once."""
     ffi = u.ffi
     tab = ffi.new("obst_table_t *")
     u.lib.obst_init(tab)
@@ -355,6 +355,11 @@ def test_a_young_track_starts_no_manoeuvre_but_an_emergency(u):
     put_obstacle(tab, 0, 0.75, 0.0, 0.2, -0.05, 0.0, n=1)   # 0.355 m to the zone, 2 s
     a = _decide(u, tab, mode=1, k=1.5)
     assert (a.state, a.active) == (3, True)         # emergency: at once, young or not
+    # a still young track (the rendered camera re-tracks a static sphere often: Fig. 30
+    # collided when each new track was waited on) is acted on at once
+    put_obstacle(tab, 0, 1.5, 0.0, 0.2, 0.02, 0.0, n=1)
+    a = _decide(u, tab, mode=2)
+    assert (a.state, a.active) == (2, True)
 
 
 @pytest.mark.parametrize("vy", [0.10, -0.10, 0.05])

@@ -400,8 +400,11 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     uint8_t zone;
     if (pg->h2 <= 0.0f || prim_t <= t_side) {
         zone = SUR_AVOID_STATE_EMERGENCY;
-    } else if ((c->mode == AVOID_MODE_IMMEDIATE || prim_t <= c->k_timing * tmax) && w->prim_n >= AVOID_MATURE_N) {
-        /* (a young track's velocity is the camera's first guess: its side would be a guess) */
+    } else if ((c->mode == AVOID_MODE_IMMEDIATE || prim_t <= c->k_timing * tmax)
+               && (w->prim_n >= AVOID_MATURE_N || pg->ox * pg->ox + pg->oy * pg->oy <= AVOID_CROSS_MPS * AVOID_CROSS_MPS)) {
+        /* (a young track that moves: its velocity is the camera's first guess, the side taken
+         * on it would be a guess; a still one is acted on: the rendered camera re-tracks a
+         * static sphere often, and waiting on each new track put the robot on it) */
         zone = SUR_AVOID_STATE_AVOID;
     } else {
         zone = SUR_AVOID_STATE_WATCH;
