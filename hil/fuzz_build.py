@@ -19,7 +19,6 @@ from hil.backends import native_build
 
 ROOT = native_build.ROOT
 FW = native_build.FW
-GEN = native_build.GEN
 FUZZ_SRC = ROOT / "tests" / "fuzz"
 OUT = ROOT / "build" / "fuzz"
 BIN = OUT / "bin"

@@ -9,8 +9,8 @@
 # INPUT.json: {"frames": [[camera_ms, rx_hex, [[x, y, w, h, pixels, cxf, cyf, code], ...]], ...]}
 # The first line is "impl NAME" (sys.implementation.name), the last "cost_us N FRAMES": the
 # time spent in feed + step (track + pack).
-# Or INPUT.json: {"blobs": [[x, y, w, h, pixels, cxf, cyf, code], ...]}: each blob measured as
-# the pipeline does (camgeom measure, or measure_clipped when it is truncated) for the first
+# Or INPUT.json: {"blobs": [[x, y, w, h, pixels, cxf, cyf, code], ...]}: each blob measured by
+# the pipeline's Camera.measure (camgeom measure, or measure_clipped when truncated) for the first
 # colour class, a line each: "none" or the result's numbers as the hex of their IEEE doubles
 # (a comparison bit for bit).
 import sys
@@ -70,15 +70,9 @@ class Blob:
 
 
 def measure_blobs(blobs):
-    g = cam.geom
     cls = config.CLASSES[0]
     for v in blobs:
-        b = Blob(v)
-        if g.truncated(b, config.BORDER_PX):
-            m = g.measure_clipped(b, cls, config.CLIP_EDGE_SIGMA_PX, config.CLIP_MIN_W_PX,
-                                  config.CLIP_MIN_H_PX, config.BORDER_PX)
-        else:
-            m = g.measure(b, cls, config.BEARING_SIGMA_PX, config.AREA_SIGMA_K, config.BORDER_PX)
+        m = cam.measure(Blob(v), cls)
         print("none" if m is None else " ".join([binascii.hexlify(struct.pack("<d", x)).decode() for x in m]))
 
 

@@ -339,7 +339,7 @@ def test_a_young_track_starts_no_manoeuvre_but_an_emergency(u):
     """The crossing-at-90 collisions: a manoeuvre decided on a track of 3-6 reports took the
     camera's first velocity guess (-0.06, 0.02 m/s for a true 0, 0.10), passed ahead of the
     obstacle, lost it from view and rejoined the track across its path. A moving track (over
-    AVOID_CROSS_MPS) of fewer than AVOID_MATURE_N = 10 reports (0.5 s at 20 Hz) is only
+    AVOID_STILL_MPS, 0.03 m/s) of fewer than AVOID_MATURE_N = 10 reports (0.5 s at 20 Hz) is only
     watched, by both methods; an emergency is acted on at once."""
     ffi = u.ffi
     tab = ffi.new("obst_table_t *")

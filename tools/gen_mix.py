@@ -3,8 +3,7 @@
     python tools/gen_mix.py --out build/gen/fw/mix_table.h
 
 The frame table below is the one source of the geometry (DESIGN.md, "The robot"). From it, in
-float64: the 6 x 8 effectiveness matrix B, its pseudo-inverse M = B^T (B B^T)^-1 (Gauss-Jordan
-with partial pivoting), M's non-zero entries in the order mix_update walks them (wrench part c,
+float64: the 6 x 8 effectiveness matrix B, its pseudo-inverse M = B^T (B B^T)^-1, M's non-zero entries in the order mix_update walks them (wrench part c,
 then unit component j), grouped per column by magnitude, and the lot rounded to float32 and
 written as SUR_FLASH data for mix_init to copy. Fails (exit 1) on a singular B B^T.
 """
@@ -25,7 +24,7 @@ FRAME = ((45.0, 0.16, 0.08), (135.0, 0.16, 0.08), (225.0, 0.16, 0.08), (315.0, 0
 AXES = 6
 NZ_REL = 1e-6   #: entries below this fraction of M's largest are the symmetry's zeros
 SAME_REL = 1e-5  #: entries of a column this close (relative) are one magnitude
-PIVOT_MIN = 1e-6
+RCOND_MIN = 1e-9  #: B B^T worse conditioned than this is singular
 NZ_NEG = 0x80
 
 
@@ -50,19 +49,12 @@ def effectiveness(frame=FRAME) -> np.ndarray:
 
 
 def pseudo_inverse(b: np.ndarray) -> np.ndarray:
-    """M = B^T (B B^T)^-1, (B B^T)^-1 by Gauss-Jordan with partial pivoting."""
-    n = b.shape[0]
-    a = np.hstack([b @ b.T, np.eye(n)])
-    for p in range(n):
-        best = p + int(np.argmax(np.abs(a[p:, p])))
-        if abs(a[best, p]) < PIVOT_MIN:
-            raise MixError(f"B B^T is singular (pivot {p}: {a[best, p]:.3g}): the frame table is broken")
-        a[[p, best]] = a[[best, p]]
-        a[p] /= a[p, p]
-        for r in range(n):
-            if r != p:
-                a[r] -= a[r, p] * a[p]
-    return b.T @ a[:, n:]
+    """M = B^T (B B^T)^-1 (numpy's LAPACK solve of B B^T M^T = B)."""
+    bbt = b @ b.T
+    rcond = 1.0 / np.linalg.cond(bbt)
+    if not rcond > RCOND_MIN:
+        raise MixError(f"B B^T is singular (reciprocal condition {rcond:.3g}): the frame table is broken")
+    return np.linalg.solve(bbt, b).T
 
 
 def nonzeros(m: np.ndarray):

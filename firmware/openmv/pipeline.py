@@ -48,6 +48,15 @@ class Camera:
             elif msgid == surlink.MSG_LOCAL_POSITION_NED:
                 self.pose.on_local_position(f)
 
+    def measure(self, b, cls):
+        """One blob of class cls in C: camgeom's (x, y, z, s_rng, s_lat, half) or None."""
+        cfg = self.cfg
+        if self.geom.truncated(b, cfg.BORDER_PX, cls["shape"]):
+            # cut at the left or right only: from its edges, with their larger sigma
+            return self.geom.measure_clipped(b, cls, cfg.CLIP_EDGE_SIGMA_PX, cfg.CLIP_MIN_W_PX,
+                                             cfg.CLIP_MIN_H_PX, cfg.BORDER_PX)
+        return self.geom.measure(b, cls, cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K, cfg.BORDER_PX)
+
     def measurements(self, blobs, t_ap_ms):
         """The frame's blobs as tracker measurements in W at autopilot time t_ap_ms."""
         cfg = self.cfg
@@ -60,14 +69,7 @@ class Camera:
                 ci += 1
             if ci >= len(cfg.CLASSES) or code != (1 << ci):
                 continue  # a merge of two classes: ambiguous
-            cls = cfg.CLASSES[ci]
-            if self.geom.truncated(b, cfg.BORDER_PX, cls["shape"]):
-                # cut at the left or right only: from its edges, with their larger sigma
-                m = self.geom.measure_clipped(b, cls, cfg.CLIP_EDGE_SIGMA_PX, cfg.CLIP_MIN_W_PX,
-                                              cfg.CLIP_MIN_H_PX, cfg.BORDER_PX)
-            else:
-                m = self.geom.measure(b, cls, cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K,
-                                      cfg.BORDER_PX)
+            m = self.measure(b, cfg.CLASSES[ci])
             if m is None:
                 continue
             x, y, z, s_rng, s_lat, half = m

@@ -21,6 +21,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from .stats import paired_test, wilson
+from .trial import collided_in_mission
 
 __all__ = ["combine", "main"]
 
@@ -54,8 +55,7 @@ def combine(dirs) -> dict:
             else:
                 g["n"] += 1
                 g["collided"] += int((_f(r["collisions"]) or 0) > 0)
-                # a contact that began before the mission was complete (older rows: every contact)
-                g["in_mission"] += int((_f(r["collisions"]) or 0) > (_f(r.get("collisions_after_complete")) or 0))
+                g["in_mission"] += int(collided_in_mission(r))
             g.setdefault("avoid", r["avoid"])
             ctx = (str(d),) + tuple(r[c] for c in ctx_cols)
             cells[ctx].setdefault(m, {})[r["trial"]] = r

@@ -21,13 +21,14 @@ from pathlib import Path
 
 from .spec import Campaign
 from .stats import paired_test, percentiles, wilson
+from .trial import collided_in_mission
 
 __all__ = ["write_report", "cell_summary", "paired_rows", "SUMMARY_COLUMNS", "PAIRED_COLUMNS"]
 
 RESULTS = ("complete", "collision", "timeout", "fault", "error")
 SUMMARY_STATS = ["avoid", "trials", "errors", "n", "collided", "collision_rate", "collision_ci_low",
-                 "collision_ci_high", "collided_in_mission", "clearance_p5_m", "clearance_p50_m", "clearance_p95_m", "mean_extra_path_m",
-                 "mean_extra_time_s", "mean_path_length_m", "mean_mission_time_s"] + [f"n_{r}" for r in RESULTS]
+                 "collision_ci_high", "collided_in_mission", "clearance_p5_m", "clearance_p50_m", "clearance_p95_m",
+                 "mean_extra_path_m", "mean_extra_time_s", "mean_path_length_m", "mean_mission_time_s"] + [f"n_{r}" for r in RESULTS]
 PAIRED_COLUMNS = ["timing", "immediate", "context", "metric", "n", "mean_timing", "mean_immediate",
                   "rel_reduction", "mean_diff", "median_diff", "wilcoxon_stat", "p", "note"]
 
@@ -49,9 +50,8 @@ def _rate(rows):
 
 
 def _hit_in_mission(rows) -> int:
-    """Trials with a contact that began before the mission was complete (or without one)."""
-    return sum(1 for r in rows if r["result"] != "error"
-               and (r.get("collisions") or 0) > (r.get("collisions_after_complete") or 0))
+    """Trials with a contact that began before the mission was complete."""
+    return sum(1 for r in rows if r["result"] != "error" and collided_in_mission(r))
 
 
 def cell_summary(camp: Campaign, rows: list[dict]) -> list[dict]:

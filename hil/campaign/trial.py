@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import time
 
-__all__ = ["run_trial", "FIGURES", "TrialTimeout", "stalled_trial", "collisions_after_complete"]
+__all__ = ["run_trial", "FIGURES", "TrialTimeout", "stalled_trial", "collisions_after_complete",
+           "collided_in_mission"]
 
 #: the report's figures a row carries, in trials.csv order (after trial, the cell, seed)
-FIGURES = ("result", "min_clearance_m", "collisions", "collisions_after_complete", "path_length_m", "mission_time_s", "sim_time_s",
-           "targets_reached", "targets", "contacts", "avoid", "params_unanswered")
+FIGURES = ("result", "min_clearance_m", "collisions", "collisions_after_complete", "path_length_m",
+           "mission_time_s", "sim_time_s", "targets_reached", "targets", "contacts", "avoid", "params_unanswered")
 
 
 def collisions_after_complete(rep: dict) -> int:
@@ -22,6 +23,15 @@ def collisions_after_complete(rep: dict) -> int:
     its last point, thrusters off: what comes at it then is not an encounter it swam into)."""
     done_t = rep.get("mission_complete_t_s")
     return 0 if done_t is None else sum(1 for c in rep.get("collisions_at", []) if c["t_s"] > done_t)
+
+
+def collided_in_mission(row: dict) -> bool:
+    """A trial row (numbers, or trials.csv's strings) with a contact that began before the
+    mission was complete; a row from before the column existed counts every contact."""
+    def num(k):
+        v = row.get(k)
+        return float(v) if v not in (None, "") else 0.0
+    return num("collisions") > num("collisions_after_complete")
 
 
 class TrialTimeout(Exception):

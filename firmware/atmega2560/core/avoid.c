@@ -401,7 +401,8 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     if (pg->h2 <= 0.0f || prim_t <= t_side) {
         zone = SUR_AVOID_STATE_EMERGENCY;
     } else if ((c->mode == AVOID_MODE_IMMEDIATE || prim_t <= c->k_timing * tmax)
-               && (w->prim_n >= AVOID_MATURE_N || pg->ox * pg->ox + pg->oy * pg->oy <= AVOID_CROSS_MPS * AVOID_CROSS_MPS)) {
+               && (w->prim_n >= AVOID_MATURE_N
+                   || pg->ox * pg->ox + pg->oy * pg->oy <= AVOID_STILL_MPS * AVOID_STILL_MPS)) {
         /* (a young track that moves: its velocity is the camera's first guess, the side taken
          * on it would be a guess; a still one is acted on: the rendered camera re-tracks a
          * static sphere often, and waiting on each new track put the robot on it) */

@@ -76,6 +76,7 @@
 #define AVOID_CROSS_MPS 0.03f    /* an obstacle crossing the course faster than this is passed
                                   * behind when both sides are free */
 #define AVOID_MATURE_N 10u        /* a moving track of fewer reports starts no manoeuvre but an emergency */
+#define AVOID_STILL_MPS 0.03f    /* ... a track slower than this is still (acted on, young or not) */
 #define AVOID_FLIP_N 3u           /* ... or it is blocked and the other free for this many updates */
 
 enum { AVOID_MODE_NONE = 0, AVOID_MODE_TIMING = 1, AVOID_MODE_IMMEDIATE = 2 };
