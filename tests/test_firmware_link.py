@@ -148,3 +148,32 @@ def test_camera_and_imu_uarts_are_drained_without_disturbing_the_host_link(robot
     st = [m for m in gcs.inbox if m.get_type() == "SUR_STATUS"][-1]
     assert st.rx_errors == 0
     assert gcs.upload([(0.5, 0.5, 0.5)]) == mavlink.MAV_MISSION_ACCEPTED
+
+
+def test_every_telemetry_stream_keeps_its_rate_and_the_camera_gets_the_pose_at_10_hz(robot):
+    """One stream a 50 Hz tick at most, yet each at its parameter's rate: ATTITUDE and
+    LOCAL_POSITION_NED 10 Hz, SERVO_OUTPUT_RAW 5, SCALED_PRESSURE 2, ESTIMATOR_STATUS 2 on the
+    host link; ATTITUDE and LOCAL_POSITION_NED 10 Hz on the camera link (the camera removes the
+    robot's own motion with them). The scheduler once counted a stream down only on the ticks
+    no earlier stream was sent: the camera's pose came at 5.3 Hz."""
+    gcs = SimGcs(robot)
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+    cam = {}
+    gcs.run(1.0)  # the streams' start is spread over the first ticks
+    gcs.inbox.clear()
+    robot.take(1)
+    t0 = robot.time_s
+    while robot.time_s < t0 + 10.0:
+        gcs.run(0.05)
+        for m in parser.parse_buffer(robot.take(1)) or []:
+            cam[m.get_type()] = cam.get(m.get_type(), 0) + 1
+    host = {}
+    for m in gcs.inbox:
+        host[m.get_type()] = host.get(m.get_type(), 0) + 1
+    want_host = {"ATTITUDE": 100, "LOCAL_POSITION_NED": 100, "SERVO_OUTPUT_RAW": 50, "SCALED_PRESSURE": 20,
+                 "ESTIMATOR_STATUS": 20}
+    for k, n in want_host.items():
+        assert abs(host.get(k, 0) - n) <= 1 + n // 50, (k, host.get(k, 0), n)
+    for k in ("ATTITUDE", "LOCAL_POSITION_NED"):
+        assert abs(cam.get(k, 0) - 100) <= 2, (k, cam.get(k, 0))

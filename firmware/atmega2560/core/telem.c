@@ -21,15 +21,27 @@ static uint8_t period(float hz)
     return n < 1.0f ? 1u : (n > 250.0f ? 250u : (uint8_t)(n + 0.5f));
 }
 
+/* Every stream's countdown runs each tick; one that reaches 0 is due and stays so until it is
+ * sent (a stream that comes due while another is sent waits a tick). */
+static void count_down(telem_t *t)
+{
+    for (uint8_t s = 0; s < TEL_STREAMS; s++) {
+        if (t->countdown[s] > 0u) {
+            t->countdown[s]--;
+        }
+    }
+}
+
+/* True when stream s is due: its countdown starts again at the period of hz (0: off, then the
+ * rate is looked at again in half a second, and false). */
 static bool due(telem_t *t, uint8_t s, float hz)
 {
-    if (t->countdown[s] > 1u) {
-        t->countdown[s]--;
+    if (t->countdown[s] > 0u) {
         return false;
     }
     uint8_t per = period(hz); /* one division per frame sent, not per tick */
     if (per == 0) {
-        t->countdown[s] = 25u; /* off: look at the rate again in half a second */
+        t->countdown[s] = 25u;
         return false;
     }
     t->countdown[s] = per;
@@ -61,8 +73,17 @@ static void position(const ctl_t *c, const link_t *l, uint32_t now_ms)
 void telem_tick(telem_t *t, const ctl_t *c, const params_t *p, const link_t *host, const link_t *camera, uint32_t now_ms)
 {
     mavlink_message_t msg;
-    /* One stream a tick at most (a frame costs 3 to 7 thousand cycles): a stream that comes
-     * due while another is sent waits a tick (its countdown stays at 1). */
+    /* One stream a tick at most (a frame costs 3 to 7 thousand cycles), the camera's first:
+     * it removes the robot's own motion with these, and each 100 ms of extrapolating them
+     * shows up in its obstacle velocities. (The countdowns used to run only for the streams
+     * looked at before the one sent, which slowed every later stream: the camera got its
+     * pose at 5.3 Hz of 10.) */
+    count_down(t);
+    if (due(t, TEL_CAM, params_get(p, PARAM_TEL_CAM_HZ))) {
+        attitude(c, camera, now_ms);
+        position(c, camera, now_ms);
+        return;
+    }
     if (due(t, TEL_ATT, params_get(p, PARAM_TEL_ATT_HZ))) {
         attitude(c, host, now_ms);
         return;
@@ -93,10 +114,5 @@ void telem_tick(telem_t *t, const ctl_t *c, const params_t *p, const link_t *hos
         mavlink_msg_scaled_pressure_pack_chan(SUR_SYSID, SUR_COMPID, host->chan, &msg, now_ms, p_hpa, diff,
                                               (int16_t)b->temp_c100, 0);
         (void)link_send(host, &msg);
-        return;
-    }
-    if (due(t, TEL_CAM, params_get(p, PARAM_TEL_CAM_HZ))) {
-        attitude(c, camera, now_ms);
-        position(c, camera, now_ms);
     }
 }
