@@ -383,3 +383,23 @@ def test_a_crossing_obstacle_is_passed_behind(u, vy):
     put_obstacle(tab, 0, 1.3, 0.1, 0.2, -0.1, 0.02)
     a = _decide(u, tab)
     assert a.active and a.side == -1 and a.yaw_cmd < 0
+
+
+def test_a_velocity_sigma_beyond_the_speed_still_leaves_a_boundary_to_turn_to(u):
+    """A young track's sigma_v reaches 0.12 m/s: inflated by k_sigma sigma_v = 0.24 m/s, the
+    cone held every velocity at the cruise speed of 0.15 m/s, fleeing too, and the robot fled
+    (its heading straight away from the obstacle) into the work volume's corners. The inflation
+    is capped at AVOID_RV_FRAC = 0.5 of the cruise speed: the robot turns to a boundary of the
+    capped cone, the same one as at a sigma at the cap."""
+    ffi = u.ffi
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    got = {}
+    for sv in (0.0375, 0.12):                       # k_sigma sv: at the cap, and far beyond it
+        put_obstacle(tab, 0, 1.2, 0.05, 0.2, 0.0, 0.0, sv=sv)
+        a = _decide(u, tab)
+        assert a.active and a.state in (2, 3)
+        assert math.isfinite(a.t_left) and math.isfinite(a.t_right)  # both boundaries exist
+        assert abs(a.yaw_cmd) < math.radians(70)    # a turn off the course, not away (180 deg)
+        got[sv] = a.yaw_cmd
+    assert got[0.12] == pytest.approx(got[0.0375], abs=1e-6)

@@ -234,8 +234,12 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
         if (infl > AVOID_INFL_MAX_M) {
             infl = AVOID_INFL_MAX_M;
         }
+        /* the velocity's inflation, capped: at or beyond the robot's speed no boundary velocity
+         * exists and every velocity, fleeing too, is in the cone (the robot then fled from
+         * young tracks, sigma_v up to 0.12 m/s, into the work volume's corners and stayed) */
+        float rv = c->k_sigma * o->sigma_vel_mps, rv_max = AVOID_RV_FRAC * c->speed_mps;
         *gi = (avoid_geo_t){.px = ox - r->x, .py = oy - r->y, .ox = o->v[0], .oy = o->v[1], .r = zr + infl,
-                      .rv = c->k_sigma * o->sigma_vel_mps};
+                      .rv = rv < rv_max ? rv : rv_max};
         prepare(gi);
         if (gi->p2 < near_p2) {
             near_p2 = gi->p2;

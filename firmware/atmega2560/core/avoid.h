@@ -73,6 +73,8 @@
 #define AVOID_LOOK_S 2.0f        /* a candidate velocity must keep the robot in the volume this long */
 #define AVOID_EXTRAP_S 10.0f     /* an unseen obstacle moves on with its velocity this long at most */
 #define AVOID_EPS_MPS 0.01f      /* a boundary velocity is aimed this far outside the cone */
+#define AVOID_RV_FRAC 0.5f       /* the cone's velocity inflation (k_sigma sigma_v) at most this part of
+                                  * the cruise speed: beyond the speed every velocity is in the cone */
 #define AVOID_CROSS_MPS 0.03f    /* an obstacle crossing the course faster than this is passed
                                   * behind when both sides are free */
 #define AVOID_MATURE_N 10u        /* a moving track of fewer reports starts no manoeuvre but an emergency */
