@@ -193,9 +193,12 @@ def main(argv=None) -> int:
     if rep["result"] != "complete":
         # The chain ran: what the swim achieved is a result, reported, not a failure of the
         # demo (a swim that did not run raises above; a mission that did not read back
-        # identical fails here).
-        print(f"  the swim did not complete the mission: {rep['result']}, {reached} of {len(rep['targets'])} "
-              f"targets reached, {rep['collisions']} collisions (docs/avoidance.md, 'What is not achieved')")
+        # identical fails here). "collision" wins over a mission completed with contacts.
+        done = rep.get("mission_complete_t_s")
+        how = (f"the mission completed at {done:.1f} s, but with contacts" if done is not None
+               else f"the swim did not complete the mission: {rep['result']}")
+        print(f"  {how}: {reached} of {len(rep['targets'])} targets reached in truth, {rep['collisions']} "
+              f"collisions (docs/avoidance.md, 'What is not achieved')")
     return 0 if ok else 1
 
 
