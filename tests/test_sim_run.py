@@ -5,12 +5,14 @@ stand-in robot, ONLY for the bookkeeping - the end rules and the report's figure
 from __future__ import annotations
 
 import csv
+import importlib.util
 import json
 import math
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hil import cli
@@ -193,6 +195,14 @@ def test_camera_render_runs_the_camera_script_in_the_loop_and_logs_both_directio
     assert ("SUR_OBSTACLE", 1) in kinds and ("HEARTBEAT", 1) in kinds     # the camera's reports
     assert ("ATTITUDE", 1) in kinds and ("LOCAL_POSITION_NED", 1) in kinds  # the autopilot's pose to it
     assert sum(1 for _, k, _ in msgs if k == "SUR_OBSTACLE") >= 20
+    # tools/camera_errors.py on the run: the reports match the still sphere, within 10 % of its
+    # 1.5 m range, and their velocity is small
+    spec = importlib.util.spec_from_file_location("camera_errors", REPO / "tools" / "camera_errors.py")
+    ce = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ce)
+    r = ce.rows(tmp_path)
+    assert len(r) >= 20 and float(np.median(r[:, 1])) < 0.15 and float(np.median(r[:, 2])) < 0.05, r[:5]
+    assert ce.main([str(tmp_path)]) == 0 and ce.main([str(tmp_path / "nothing")]) == 2
 
 
 # ---------------------------------------------------------------------- bookkeeping (stand-in)
@@ -392,7 +402,6 @@ depth = { sigma_m = 0.0 }
 
 
 def test_line_at_another_baud_carries_garbage():
-    import numpy as np
     from hil.sim.world import line_carry
     rng = np.random.default_rng(1)
     data = bytes(range(100))
