@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections import Counter
 
 import pytest
 
@@ -159,21 +160,18 @@ def test_every_telemetry_stream_keeps_its_rate_and_the_camera_gets_the_pose_at_1
     gcs = SimGcs(robot)
     parser = mavlink.MAVLink(None)
     parser.robust_parsing = True
-    cam = {}
+    cam = Counter()
     gcs.run(1.0)  # the streams' start is spread over the first ticks
     gcs.inbox.clear()
     robot.take(1)
     t0 = robot.time_s
     while robot.time_s < t0 + 10.0:
         gcs.run(0.05)
-        for m in parser.parse_buffer(robot.take(1)) or []:
-            cam[m.get_type()] = cam.get(m.get_type(), 0) + 1
-    host = {}
-    for m in gcs.inbox:
-        host[m.get_type()] = host.get(m.get_type(), 0) + 1
+        cam.update(m.get_type() for m in parser.parse_buffer(robot.take(1)) or [])
+    host = Counter(m.get_type() for m in gcs.inbox)
     want_host = {"ATTITUDE": 100, "LOCAL_POSITION_NED": 100, "SERVO_OUTPUT_RAW": 50, "SCALED_PRESSURE": 20,
                  "ESTIMATOR_STATUS": 20}
     for k, n in want_host.items():
-        assert abs(host.get(k, 0) - n) <= 1 + n // 50, (k, host.get(k, 0), n)
+        assert abs(host[k] - n) <= 1 + n // 50, (k, host[k], n)
     for k in ("ATTITUDE", "LOCAL_POSITION_NED"):
-        assert abs(cam.get(k, 0) - 100) <= 2, (k, cam.get(k, 0))
+        assert abs(cam[k] - 100) <= 2, (k, cam[k])
