@@ -214,7 +214,9 @@ def test_pipeline_tracks_a_sphere_cut_at_the_border_under_both_interpreters(tmp_
     whole = reports(30.0, "whole.json")
     assert len(obst) >= 35, "confirmed after 3 frames, then every frame"
     # the clipped measurements' larger sigma reaches the report: the track's sigma_pos
-    assert np.mean([m.sigma_pos for m in obst[-10:]]) >= 1.5 * np.mean([m.sigma_pos for m in whole[-10:]])
+    # (both have the measurement-noise floor, 3 % / 1.5 % of the range, in quadrature, which
+    # narrows the gap: 1.5 times before it)
+    assert np.mean([m.sigma_pos for m in obst[-10:]]) >= 1.15 * np.mean([m.sigma_pos for m in whole[-10:]])
     for m in obst[-10:]:
         p = np.array([m.x, m.y, m.z]) - LENS
         d = float(np.linalg.norm(p))

@@ -144,6 +144,27 @@ def test_clock_offset_filter_keeps_the_least_delayed_sample(fw):
     assert P.autopilot_ms(0) == P.offset_ms
 
 
+def test_clock_offset_needs_the_autopilots_phase_walk(fw):
+    """The camera reads its UART once a frame (every 50 ms) and keeps the least delayed
+    sample. A 10 Hz pose stream locked in phase just after the reads waits a whole frame every
+    time: the offset comes out 50 ms low, every frame stamped that early (the emulation did
+    so). The autopilot walks the stream's phase (telem.c: one 20 ms tick longer for four
+    frames, one shorter for four): some message then comes in just before a read, and the
+    offset is right within the walk's step."""
+    true_offset = 12345
+    for walk, lo, hi in ((False, -50.5, -49.5), (True, -10.5, 0.0)):
+        P = fw["pose"].Pose(300, 200)
+        t_send, k = 1000, 0
+        while t_send < 7000:
+            arrive = t_send + 1                             # the line time
+            read = (arrive // 50 + 1) * 50                  # the next frame's read
+            P.on_attitude((int(t_send + true_offset), 0, 0, 0, 0, 0, 0), read)
+            step = 5 + ((1 if (k & 4) == 0 else -1) if walk else 0)  # ticks of 20 ms
+            t_send += 20 * step
+            k += 1
+        assert lo <= P.offset_ms - true_offset <= hi, (walk, P.offset_ms - true_offset)
+
+
 def test_pose_interpolation_and_extrapolation(fw):
     P = fw["pose"].Pose(300, 200)
     P.on_local_position((1000, 0.0, 0.0, 0.2, 0.1, 0.0, 0.0))

@@ -203,6 +203,14 @@ def test_camera_render_runs_the_camera_script_in_the_loop_and_logs_both_directio
     r = ce.rows(tmp_path)
     assert len(r) >= 20 and float(np.median(r[:, 1])) < 0.15 and float(np.median(r[:, 2])) < 0.05, r[:5]
     assert ce.main([str(tmp_path)]) == 0 and ce.main([str(tmp_path / "nothing")]) == 2
+    # the reports' frame times in the autopilot's clock: the emulated camera takes no time to
+    # process, so a report is logged at its frame's time (and the autopilot's clock is the
+    # simulation's). The camera's clock filter used to put every frame one frame (50 ms) early:
+    # its 10 Hz pose stream arrived locked in phase just after each 20 Hz frame's read.
+    from hil.sim.hostlink import read_tlog
+    lag = [t - m.time_boot_ms / 1000.0 for t, m in read_tlog(tmp_path / "camera.tlog")
+           if m.get_type() == "SUR_OBSTACLE" and t > 3.0]
+    assert len(lag) >= 10 and abs(float(np.median(lag))) < 0.015, (np.median(lag), min(lag), max(lag))
 
 
 # ---------------------------------------------------------------------- bookkeeping (stand-in)

@@ -69,6 +69,12 @@ CLASSES = (
 # ---- measurement noise model (1 sigma), used by the tracker
 BEARING_SIGMA_PX = 0.35      # centroid noise, pixels
 AREA_SIGMA_K = 0.25          # relative area noise = AREA_SIGMA_K / sqrt(pixels)
+RANGE_SIGMA_FRAC = 0.03      # floors, as parts of the range, in quadrature: along the ray and
+LAT_SIGMA_FRAC = 0.015       # across it. A near blob's pixel noise alone claims millimetres,
+                             # but its shading, the threshold and the pose hold it off by
+                             # centimetres for seconds: a track that trusted the pixels took
+                             # the next frames for another obstacle (D1 of Figs. 32-33 ran
+                             # as three tracks at 0.7 m, one of them with a made-up velocity)
 
 # ---- tracker
 GATE_CHI2 = 16.0             # association gate on the 3-axis normalised innovation

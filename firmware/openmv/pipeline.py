@@ -73,13 +73,16 @@ class Camera:
             if m is None:
                 continue
             x, y, z, s_rng, s_lat, half = m
+            d = math.sqrt(x * x + y * y + z * z)
+            fr, fl = cfg.RANGE_SIGMA_FRAC * d, cfg.LAT_SIGMA_FRAC * d
+            s_rng = math.sqrt(s_rng * s_rng + fr * fr)
+            s_lat = math.sqrt(s_lat * s_lat + fl * fl)
             lens = cfg.LENS_OFFSET_B
             pb = (lens[0] + x, lens[1] + y, lens[2] + z)
             pw = _mul(R, pb)
             pw = (pw[0] + p_robot[0], pw[1] + p_robot[1], pw[2] + p_robot[2])
             # camera covariance diag(s_rng^2, s_lat^2, s_lat^2) along (ray, 2 normals),
             # rotated to W, diagonal kept
-            d = math.sqrt(x * x + y * y + z * z)
             u = _mul(R, (x / d, y / d, z / d))
             a = s_rng * s_rng - s_lat * s_lat
             var = (s_lat * s_lat + a * u[0] * u[0], s_lat * s_lat + a * u[1] * u[1],

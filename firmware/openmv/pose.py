@@ -7,6 +7,10 @@
 # to a frame). The filter keeps the largest sample (the least delayed one), and lets the
 # estimate sink at config.OFFSET_SLEW_PPM of the elapsed time (then the next sample above
 # it lifts it again), so the two clocks may drift apart by that much (crystals: < 100 ppm).
+# The largest sample is the offset only if some message comes in just before a read: a
+# stream locked in phase just after the reads (the autopilot's 10 Hz pose and the camera's
+# 20 Hz frames did so) waits a whole frame every time, and the frames came out 50 ms early.
+# The autopilot walks the phase of its pose stream for this (telem.c).
 # Frame time in the autopilot's clock = camera_ms + offset.
 #
 # Pose: the two newest samples of each message, linearly interpolated at the frame time;

@@ -6,8 +6,9 @@
 
 void telem_init(telem_t *t)
 {
+    t->cam_n = 0;
     for (uint8_t i = 0; i < TEL_STREAMS; i++) {
-        t->countdown[i] = (uint8_t)(5u + 3u * i); /* spread the streams over the ticks */
+        t->countdown[i] = (int16_t)(5 + 3 * i); /* spread the streams over the ticks */
     }
 }
 
@@ -21,30 +22,32 @@ static uint8_t period(float hz)
     return n < 1.0f ? 1u : (n > 250.0f ? 250u : (uint8_t)(n + 0.5f));
 }
 
-/* Every stream's countdown runs each tick; one that reaches 0 is due and stays so until it is
- * sent (a stream that comes due while another is sent waits a tick). */
+/* Every stream's countdown runs each tick; one at 0 or below is due and stays so until it is
+ * sent (a stream that comes due while another is sent waits a tick, and counts on from when
+ * it was due: the waits do not slow it). */
 static void count_down(telem_t *t)
 {
     for (uint8_t s = 0; s < TEL_STREAMS; s++) {
-        if (t->countdown[s] > 0u) {
+        if (t->countdown[s] > -100) {
             t->countdown[s]--;
         }
     }
 }
 
-/* True when stream s is due: its countdown starts again at the period of hz (0: off, then the
- * rate is looked at again in half a second, and false). */
+/* True when stream s is due: its countdown goes on by the period of hz (0: off, then the rate
+ * is looked at again in half a second, and false). */
 static bool due(telem_t *t, uint8_t s, float hz)
 {
-    if (t->countdown[s] > 0u) {
+    if (t->countdown[s] > 0) {
         return false;
     }
     uint8_t per = period(hz); /* one division per frame sent, not per tick */
     if (per == 0) {
-        t->countdown[s] = 25u;
+        t->countdown[s] = 25;
         return false;
     }
-    t->countdown[s] = per;
+    int16_t c = (int16_t)(t->countdown[s] + per);
+    t->countdown[s] = c < 1 ? 1 : c;
     return true;
 }
 
@@ -80,6 +83,16 @@ void telem_tick(telem_t *t, const ctl_t *c, const params_t *p, const link_t *hos
      * pose at 5.3 Hz of 10.) */
     count_down(t);
     if (due(t, TEL_CAM, params_get(p, PARAM_TEL_CAM_HZ))) {
+        /* the period one tick longer for 4 frames, then one shorter for 4 (the rate is kept):
+         * the frames' phase walks over the ticks, so the camera, which reads its UART once a
+         * frame, sees some arrive just before a read and can tell the clocks' offset
+         * (pose.py); at a fixed phase a 10 Hz stream locks to 20 Hz frames, every frame
+         * waited a whole frame and the camera put its frames 50 ms early */
+        int16_t *cd = &t->countdown[TEL_CAM];
+        if (*cd > 1) {
+            *cd = (int16_t)((t->cam_n & 4u) ? *cd - 1 : *cd + 1);
+        }
+        t->cam_n++;
         attitude(c, camera, now_ms);
         position(c, camera, now_ms);
         return;

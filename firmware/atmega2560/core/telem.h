@@ -16,7 +16,8 @@
 enum { TEL_ATT = 0, TEL_POS, TEL_EST, TEL_SRV, TEL_PRS, TEL_CAM, TEL_STREAMS };
 
 typedef struct {
-    uint8_t countdown[TEL_STREAMS];
+    int16_t countdown[TEL_STREAMS]; /* ticks to a stream's next frame; below 0: it waits */
+    uint8_t cam_n; /* camera pose frames sent (mod 256): walks their phase */
 } telem_t;
 
 void telem_init(telem_t *t);
