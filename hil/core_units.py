@@ -96,6 +96,12 @@ void avoid_init(avoid_t *a);
 bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,
                   float ty, float tz, float depth_des, uint32_t now_ms, float dt_s);
 void obst_init(obst_table_t *t);
+typedef struct {
+    uint32_t time_boot_ms;
+    float x, y, z, vx, vy, vz, radius, half_height, sigma_pos, sigma_vel, sigma_radius;
+    uint8_t id, flags;
+    ...;
+} mavlink_sur_obstacle_t;
 
 typedef struct {
     float m_eff_kg, k_lin, k_quad, tau_thrust_s, yaw0_w_rad, dr_err, dr_err0, depth_ofs_m, z_sigma_m;
@@ -119,6 +125,7 @@ void nav_reset_origin(nav_t *n, const nav_cfg_t *c);
 void nav_attitude(nav_t *n, const nav_cfg_t *c, const float euler_rad[3], const float rate_rps[3]);
 void nav_accel(nav_t *n, const float acc_b[3]);
 void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float fz[4], const float b[3][8], float dt_s);
+void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *n, uint32_t now_ms);
 """
 
 _mod = None
@@ -136,7 +143,9 @@ def load():
     out.mkdir(parents=True, exist_ok=True)
     name = "_sur_core_units"
     built = sorted(out.glob(name + "*.so"))
-    if not built or built[0].stat().st_mtime < lib.stat().st_mtime:
+    stamp = out / "cdef.txt"  # the declarations it was built with: a change here rebuilds it too
+    if (not built or built[0].stat().st_mtime < lib.stat().st_mtime or not stamp.exists()
+            or stamp.read_text() != CDEF):
         from cffi import FFI
         ffi = FFI()
         ffi.cdef(CDEF)
@@ -150,6 +159,7 @@ def load():
         for old in built:
             old.unlink()
         ffi.compile(tmpdir=str(out), verbose=False)
+        stamp.write_text(CDEF)
         built = sorted(out.glob(name + "*.so"))
     loader = importlib.machinery.ExtensionFileLoader(name, str(built[0]))
     spec = importlib.util.spec_from_file_location(name, str(built[0]), loader=loader)

@@ -403,3 +403,35 @@ def test_a_velocity_sigma_beyond_the_speed_still_leaves_a_boundary_to_turn_to(u)
         assert abs(a.yaw_cmd) < math.radians(70)    # a turn off the course, not away (180 deg)
         got[sv] = a.yaw_cmd
     assert got[0.12] == pytest.approx(got[0.0375], abs=1e-6)
+
+
+def test_a_crossing_obstacle_whose_behind_side_is_blocked_is_given_way_to(u):
+    """D1 of Figs. 32-33: it crosses the course from the side the robot cannot pass behind (a
+    second obstacle stands there), and passing ahead of it runs the robot along its path. The
+    robot gives way: it holds still (SUR_AVOID_STATE_GIVE_WAY, 5; the surge set to 0 in ctl.c)
+    facing it, as long as stopping is out of its nominal cone. Where it would run over the
+    stopped robot it does not; with the behind side free it is passed behind as before. A
+    conflict further off than AVOID_FREE_S (10 s) does not block a side."""
+    ffi = u.ffi
+    tab = ffi.new("obst_table_t *")
+
+    def decide(obstacles):
+        u.lib.obst_init(tab)
+        for i, o in enumerate(obstacles):
+            put_obstacle(tab, i, *o, oid=i + 1)
+        return _decide(u, tab, mode=1, k=10.0)      # timing, k large: it acts now
+
+    d1 = (1.0, 0.55, 0.2, 0.0, -0.1)                # crossing from +y: behind it is +y
+    a = decide([d1])
+    assert a.active and a.state == 2 and a.side == 1 and a.yaw_cmd > 0   # behind, as before
+    for s1 in ((0.75, 1.0), (0.6, 0.9), (0.9, 1.1)):  # a static one near on the behind side
+        a = decide([d1, (*s1, 0.2, 0.0, 0.0)])
+        assert a.active and a.state == 5 and a.side == 0, s1
+        assert a.yaw_cmd == pytest.approx(math.atan2(0.55, 1.0), abs=5e-3)  # facing D1 (f_atan2)
+    # the static one 2.6 m off along the way behind: its zone is 14 s away on it, past
+    # AVOID_FREE_S (10 s) though within the 20 s horizon: behind is free
+    a = decide([d1, (2.6 * math.cos(0.62), 2.6 * math.sin(0.62), 0.2, 0.0, 0.0)])
+    assert a.state == 2 and a.side == 1
+    # blocked, but the crossing one's path runs over the stopped robot: no giving way
+    a = decide([(0.5, 0.6, 0.2, 0.0, -0.1), (0.75, 1.0, 0.2, 0.0, 0.0)])
+    assert a.active and a.state in (2, 3)

@@ -68,3 +68,43 @@ def test_camera_silence_is_detected_and_the_table_cleared(tmp_path):
     assert 6.0 + 2.0 <= t_text <= 6.0 + 2.0 + 0.2  # OBST_SILENT_MS 2000, checked every tick
     late = [t for t, _ in _tracks(tmp_path / "host.tlog") if t > t_text + 0.1]
     assert late == []
+
+
+def test_a_new_camera_track_of_a_moving_entry_keeps_its_velocity_and_dynamic_flag():
+    """The camera re-tracks an obstacle now and then (a new id where the old one was): the
+    table takes the entry over. A new track starts from rest with a large sigma_v; its first
+    velocities used to be low-passed into the entry, and its flags taken: D1 of Figs. 32-33,
+    crossing at 0.1 m/s, turned "static" while the robot passed behind it, and the robot turned
+    back ahead of it. The entry keeps the velocity until the new track knows it as well, and
+    stays DYNAMIC while its filtered speed says so; the position follows at once."""
+    from hil import core_units
+    u = core_units.load()
+    ffi = u.ffi
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    nav = ffi.new("nav_t *")
+    u.lib.nav_init(nav)                      # at the origin, level, heading x, still
+
+    def report(t_ms, tid, y, vy, sv, flags):
+        r = ffi.new("mavlink_sur_obstacle_t *", {"time_boot_ms": t_ms, "x": 1.5, "y": y, "z": 0.0, "vx": 0.0,
+                                                   "vy": vy, "vz": 0.0, "radius": 0.125, "half_height": 0.125,
+                                                   "sigma_pos": 0.01, "sigma_vel": sv, "sigma_radius": 0.005,
+                                                   "id": tid, "flags": flags})
+        u.lib.obst_ingest(tab, r, nav, t_ms)
+
+    for k in range(20):                      # a mature track: 0.1 m/s across, DYNAMIC
+        report(1000 + 50 * k, 5, -0.5 + 0.005 * k, 0.1, 0.02, 1)
+    e = [o for o in tab.o if o.used]
+    assert len(e) == 1 and e[0].v[1] == pytest.approx(0.1, abs=0.01) and e[0].flags & 1
+    for k in range(20, 26):                  # re-tracked: id 9 from rest, sigma_v 0.25
+        report(1000 + 50 * k, 9, -0.5 + 0.005 * k, 0.0, 0.25, 0)
+    e = [o for o in tab.o if o.used]
+    assert len(e) == 1 and e[0].id == 9                          # taken over, not a second entry
+    assert e[0].p[1] == pytest.approx(-0.5 + 0.005 * 25, abs=0.01)  # the position follows
+    assert e[0].v[1] == pytest.approx(0.1, abs=0.01)              # the velocity is kept
+    assert e[0].flags & 1                                         # and so is DYNAMIC
+    for k in range(26, 46):                  # the new track matures: its velocity counts again
+        report(1000 + 50 * k, 9, -0.5 + 0.005 * k, 0.05, 0.02, 1)
+    e = [o for o in tab.o if o.used]
+    assert e[0].v[1] == pytest.approx(0.05, abs=0.01)
+

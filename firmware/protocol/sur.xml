@@ -28,6 +28,7 @@
       <entry value="2" name="SUR_AVOID_STATE_AVOID"><description>Conventional zone: timed avoidance manoeuvre in progress.</description></entry>
       <entry value="3" name="SUR_AVOID_STATE_EMERGENCY"><description>Emergency zone: immediate avoidance.</description></entry>
       <entry value="4" name="SUR_AVOID_STATE_DEPTH"><description>Avoiding by a depth change.</description></entry>
+      <entry value="5" name="SUR_AVOID_STATE_GIVE_WAY"><description>Holding still, facing the obstacle, to let it cross ahead: it crosses the course and the side behind it cannot be reached.</description></entry>
     </enum>
     <enum name="SUR_SIGNING_STATE">
       <description>MAVLink 2 signing on the host link (docs/firmware.md, "Signing").</description>
@@ -43,7 +44,7 @@
   <messages>
     <message id="43000" name="SUR_OBSTACLE">
       <description>One obstacle tracked by the camera (sysid 1, compid MAV_COMP_ID_CAMERA), SI units. Position relative to the robot centre at the frame time, in the robot body frame B (x forward, y right, z down); velocity relative to the water (the robot's own motion removed with the ATTITUDE and LOCAL_POSITION_NED the autopilot sends the camera; a water current is not seen), in B axes. Without those messages the camera takes the robot as still.</description>
-      <field type="uint32_t" name="time_boot_ms" units="ms">Time of the frame the estimate belongs to, in the AUTOPILOT's clock (its time since boot): the camera's frame time plus the offset autopilot_ms - camera_ms it estimates (filtered) from the time_boot_ms of the ATTITUDE messages it receives; the camera's own time since boot while it has received none.</field>
+      <field type="uint32_t" name="time_boot_ms" units="ms">Time of the frame the estimate belongs to, in the AUTOPILOT's clock (its time since boot): the camera's frame time plus the offset autopilot_ms - camera_ms it estimates (filtered: the least delayed sample) from the time_boot_ms of the ATTITUDE messages it receives; the camera's own time since boot while it has received none. The autopilot walks the phase of its pose stream to the camera so that some message always comes in just before one of the camera's reads.</field>
       <field type="float" name="x" units="m">Obstacle centre, body x.</field>
       <field type="float" name="y" units="m">Obstacle centre, body y.</field>
       <field type="float" name="z" units="m">Obstacle centre, body z.</field>

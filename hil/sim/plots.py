@@ -12,7 +12,7 @@ import numpy as np
 
 __all__ = ["track_png", "avoid_png"]
 
-AVOID_STATES = ["clear", "watch", "avoid", "emergency", "depth"]
+AVOID_STATES = ["clear", "watch", "avoid", "emergency", "depth", "give way"]
 
 
 def track_png(scn, rec, world) -> bytes:

@@ -120,7 +120,8 @@ float avoid_time_to_zone(float px, float py, float vx, float vy, float r)
 }
 
 /* The worst (shortest) time to a zone of velocity (vx, vy) over the obstacles in the way,
- * AVOID_HORIZON_S when none is in conflict within it; -1 when it leaves the work volume. */
+ * AVOID_HORIZON_S when none is in conflict within AVOID_FREE_S; -1 when it leaves the work
+ * volume. */
 F_NOINLINE static float worst_time(const avoid_geo_t *g, const avoid_cfg_t *c, const avoid_robot_t *r, float vx, float vy)
 {
     float nx = r->x + vx * AVOID_LOOK_S, ny = r->y + vy * AVOID_LOOK_S;
@@ -137,7 +138,9 @@ F_NOINLINE static float worst_time(const avoid_geo_t *g, const avoid_cfg_t *c, c
             }
         }
     }
-    return worst;
+    /* a conflict further off than AVOID_FREE_S is met when it comes: with the horizon alone
+     * a cluttered pool left no side free (S1 7 s off made passing behind D1 "not free") */
+    return worst < AVOID_FREE_S ? worst : AVOID_HORIZON_S;
 }
 
 void avoid_init(avoid_t *a)
@@ -345,6 +348,27 @@ static void candidate(avoid_work_t *w, const avoid_cfg_t *c, uint8_t i, int8_t s
     }
 }
 
+/* True when the robot, stopping on its course (AVOID_STOP_S of its desired velocity on),
+ * is in no obstacle's nominal cone: every obstacle in the way passes it by. (Inflated, every
+ * cone holds the still robot: an obstacle's velocity off by rv would reach it some day.) */
+static bool stop_free(const avoid_work_t *w)
+{
+    float sx = w->r.des_speed * AVOID_STOP_S * w->r.des_x, sy = w->r.des_speed * AVOID_STOP_S * w->r.des_y;
+    for (uint8_t i = 0; i < OBST_MAX; i++) {
+        if (w->g[i].in_way) {
+            avoid_geo_t g = w->g[i];
+            g.px -= sx;
+            g.py -= sy;
+            g.rv = 0.0f;
+            prepare(&g);
+            if (conflict_time(&g, 0.0f, 0.0f) < AVOID_FREE_S) {
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
 /* The decision, once the candidates are in. */
 static void decide(avoid_t *a, const avoid_cfg_t *c)
 {
@@ -352,6 +376,10 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     const avoid_geo_t *pg = &w->g[w->prim];
     const float *s_t = w->s_t, *s_dev = w->s_dev;
     bool f0 = s_t[0] >= AVOID_HORIZON_S, f1 = s_t[1] >= AVOID_HORIZON_S;
+    /* across the course: the side behind it (where it comes from) */
+    float cr = w->r.des_x * pg->oy - w->r.des_y * pg->ox;
+    bool crossing = f_abs(cr) > AVOID_CROSS_MPS;
+    int8_t behind = cr > 0.0f ? -1 : 1;
     int8_t want; /* the side this update alone would take */
     if (f0 != f1) {
         want = f1 ? 1 : -1;
@@ -359,8 +387,7 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
         /* both free: behind an obstacle that crosses the course (it stays in the camera's
          * view; ahead of it the robot turns its back on it and rejoins the track, blind,
          * across its path), else the side nearer the desired heading */
-        float cr = w->r.des_x * pg->oy - w->r.des_y * pg->ox;
-        want = f_abs(cr) > AVOID_CROSS_MPS ? (cr > 0.0f ? -1 : 1) : (s_dev[1] < s_dev[0] ? 1 : -1);
+        want = crossing ? behind : (s_dev[1] < s_dev[0] ? 1 : -1);
     } else if (s_t[0] > -2.0f || s_t[1] > -2.0f) {
         want = s_t[1] > s_t[0] ? 1 : -1; /* the least bad */
     } else {
@@ -450,6 +477,19 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     }
     if (a->state == SUR_AVOID_STATE_DEPTH && a->active) {
         a->yaw_cmd = w->r.des_yaw; /* hold the course, keep the depth */
+        return;
+    }
+    /* give way: a moving obstacle crosses the course and the side behind it is not free (it
+     * comes at the robot from the side: passing ahead of it ran the robot along its path,
+     * into the wall it went to), or no side is free, while stopping lets it pass by. The
+     * robot holds still facing it (it stays in view) until the course is clear. */
+    if ((a->state == SUR_AVOID_STATE_GIVE_WAY || (crossing && s_t[behind > 0 ? 1 : 0] < AVOID_HORIZON_S) || (!f0 && !f1))
+        && (w->prim_flags & SUR_OBSTACLE_FLAGS_DYNAMIC) && stop_free(w)) {
+        a->active = true;
+        a->state = SUR_AVOID_STATE_GIVE_WAY;
+        a->side = 0;
+        a->yaw_cmd = f_atan2(pg->py, pg->px);
+        a->depth_cmd = w->depth_des;
         return;
     }
     if (best_side == 0) { /* no boundary reachable at this speed: away from the obstacle */

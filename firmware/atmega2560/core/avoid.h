@@ -67,6 +67,7 @@
 #define AVOID_INFL_MAX_M 0.40f   /* the zone's growth with sigma and age at most (else an old entry's
                                   * zone swallows the robot: an emergency metres away) */
 #define AVOID_HORIZON_S 20.0f    /* beyond this time to the zone an obstacle is safe */
+#define AVOID_FREE_S 10.0f       /* an escape velocity is free when no zone is nearer than this */
 #define AVOID_V_DIVE 0.10f       /* m/s, the rate of a depth change */
 #define AVOID_SKIP_S 1.0f        /* an occupied target is confirmed for this long */
 #define AVOID_SKIP_RANGE_M 1.2f  /* ... from within this distance of it */
@@ -77,6 +78,7 @@
                                   * the cruise speed: beyond the speed every velocity is in the cone */
 #define AVOID_CROSS_MPS 0.03f    /* an obstacle crossing the course faster than this is passed
                                   * behind when both sides are free */
+#define AVOID_STOP_S 1.5f         /* giving way, the robot is taken to stop this far along its course */
 #define AVOID_MATURE_N 10u        /* a moving track of fewer reports starts no manoeuvre but an emergency */
 #define AVOID_STILL_MPS 0.03f    /* ... a track slower than this is still (acted on, young or not) */
 #define AVOID_FLIP_N 3u           /* ... or it is blocked and the other free for this many updates */

@@ -149,7 +149,7 @@ static void avoid_apply(ctl_t *c)
         /* the guidance's speed law, but never below half speed: a robot that stops to turn
          * lets an obstacle that comes at it close in */
         float k = guide_turn_factor(pid_wrap_pi(c->avoid.yaw_cmd - c->nav.yaw), c->guide_cfg.turn_err_rad);
-        g->surge_sp = c->guide_cfg.cruise_mps * (k > 0.5f ? k : 0.5f);
+        g->surge_sp = c->avoid.state == SUR_AVOID_STATE_GIVE_WAY ? 0.0f : c->guide_cfg.cruise_mps * (k > 0.5f ? k : 0.5f);
     }
 }
 

@@ -112,6 +112,7 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
      * motion removed; reports taken while the robot turns fast are left out above); a new
      * track starts at the report, with the camera's velocity when it is plausible. */
     float ft = fresh ? 0.0f : (float)(uint32_t)(r->time_boot_ms - slot->t_ms) * 0.001f;
+    uint8_t dyn_flag = r->flags & SUR_OBSTACLE_FLAGS_DYNAMIC; /* the camera's say, or (below) the entry's */
     bool plausible = vw[0] * vw[0] + vw[1] * vw[1] < OBST_V_MAX_MPS * OBST_V_MAX_MPS;
     if (fresh || ft >= OBST_GAP_S) {
         for (uint8_t k = 0; k < 3u; k++) {
@@ -125,12 +126,22 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
             float pred = slot->p[k] + slot->v[k] * ft;
             slot->p[k] = pred + OBST_ALPHA * (pw[k] - pred);
         }
-        if (plausible) {
+        /* the velocity only from a track that knows it as well as the entry does: a new
+         * camera track of the same obstacle starts from rest (its sigma_v 0.1-0.3 m/s), and
+         * taking its first velocities over made a crossing D1 of Figs. 32-33 "static" while
+         * the robot passed behind it, and it turned back ahead of it */
+        if (plausible && r->sigma_vel <= 1.5f * slot->sigma_vel_mps + OBST_SIGMA_V_SLACK) {
             for (uint8_t k = 0; k < 2u; k++) {
                 slot->v[k] += OBST_ALPHA * (vw[k] - slot->v[k]);
             }
+            slot->sigma_vel_mps = r->sigma_vel;
+        } else {
+            dyn_flag = slot->flags & SUR_OBSTACLE_FLAGS_DYNAMIC; /* nor its flag */
         }
         slot->v[2] = 0.0f;
+    }
+    if (fresh) {
+        slot->sigma_vel_mps = r->sigma_vel;
     }
     slot->radius_m = r->radius;
     slot->half_height_m = r->half_height;
@@ -138,7 +149,6 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
      * robot's estimated pose, so the dead reckoning's error moves robot and obstacle alike
      * (what drifts after the report is the zone's growth with age, avoid.c) */
     slot->sigma_pos_m = r->sigma_pos;
-    slot->sigma_vel_mps = r->sigma_vel;
     slot->t_ms = r->time_boot_ms;
     slot->id = r->id;
     slot->n = fresh ? 1u : (uint8_t)(slot->n + (slot->n < 255u));
@@ -148,8 +158,12 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
      * not enough, nor the camera's velocity error, which lasts seconds (a static obstacle seen
      * "moving" at 0.05 m/s with sigma 0.02 took a depth change and was extrapolated past the
      * robot while out of view below it) */
-    bool dyn = sp2 > OBST_DYNAMIC_MPS * OBST_DYNAMIC_MPS && sp2 > 16.0f * r->sigma_vel * r->sigma_vel;
-    slot->flags = (uint8_t)(r->flags & (dyn ? 0xFFu : (uint8_t)~SUR_OBSTACLE_FLAGS_DYNAMIC));
+    bool dyn = sp2 > OBST_DYNAMIC_MPS * OBST_DYNAMIC_MPS && sp2 > 16.0f * slot->sigma_vel_mps * slot->sigma_vel_mps;
+    /* a new camera track of a moving obstacle is not DYNAMIC for its first reports: taken
+     * over, the entry keeps its flag until the track's velocity counts (above), while its
+     * filtered speed says so */
+    slot->flags = (uint8_t)(((r->flags & (uint8_t)~SUR_OBSTACLE_FLAGS_DYNAMIC) | dyn_flag)
+                            & (dyn ? 0xFFu : (uint8_t)~SUR_OBSTACLE_FLAGS_DYNAMIC));
     slot->used = true;
     slot->lost = false;
     t->reports++;

@@ -43,6 +43,8 @@
 #define OBST_ASSOC_M 0.25f        /* a new track this near a quiet entry is the same obstacle */
 #define OBST_ASSOC_QUIET_MS 150u  /* ... an entry not reported for this long */
 #define OBST_ALPHA 0.3f           /* position and velocity low-pass, per report */
+#define OBST_SIGMA_V_SLACK 0.01f  /* m/s: a report's velocity counts when its sigma_v is at most
+                                   * 1.5 times the entry's and this */
 #define OBST_TURN_MAX_RPS 0.35f  /* reports taken while the robot turns slower than this */
 #define OBST_GAP_S 0.5f           /* a longer gap restarts the position at the report */
 #define OBST_V_MAX_MPS 0.30f      /* a new track's camera velocity above this is not believed */
