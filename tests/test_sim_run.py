@@ -18,6 +18,7 @@ import pytest
 from hil import cli
 from hil.scenario import load, loads
 from hil.sim.backend import Backend
+from hil.sim.hostlink import read_tlog
 from hil.campaign.trial import collisions_after_complete
 from hil.sim.run import run_world
 from sur import dialect
@@ -207,7 +208,6 @@ def test_camera_render_runs_the_camera_script_in_the_loop_and_logs_both_directio
     # process, so a report is logged at its frame's time (and the autopilot's clock is the
     # simulation's). The camera's clock filter used to put every frame one frame (50 ms) early:
     # its 10 Hz pose stream arrived locked in phase just after each 20 Hz frame's read.
-    from hil.sim.hostlink import read_tlog
     lag = [t - m.time_boot_ms / 1000.0 for t, m in read_tlog(tmp_path / "camera.tlog")
            if m.get_type() == "SUR_OBSTACLE" and t > 3.0]
     assert len(lag) >= 10 and abs(float(np.median(lag))) < 0.015, (np.median(lag), min(lag), max(lag))
