@@ -75,6 +75,36 @@ class Pinhole:
         """(u, v) of a point in C with x > 0 (continuous pixel coordinates)."""
         return (self.cu + self.f * y / x, self.cv + self.f * z / x)
 
+    def sphere_extent(self, x, y, z, radius):
+        """(width, height) in pixels of the silhouette of a sphere of ``radius`` centred at
+        (x, y, z) in C: the ellipse of its cone (half-angle a, axis theta off the optical
+        axis) has semi-axes sin a cos a / (cos^2 theta - sin^2 a) along the direction of
+        its centre's image and sin a / sqrt(cos^2 theta - sin^2 a) across it (f units).
+        None when the cone reaches the image plane's horizon."""
+        d2 = x * x + y * y + z * z
+        s2 = radius * radius / d2
+        c2 = x * x / d2
+        if x <= 0.0 or c2 <= s2:
+            return None
+        sa = math.sqrt(s2)
+        a = sa * math.sqrt(1.0 - s2) / (c2 - s2)
+        b = sa / math.sqrt(c2 - s2)
+        r = math.sqrt(y * y + z * z)
+        cp, sp = (y / r, z / r) if r > 0.0 else (1.0, 0.0)
+        return (2.0 * self.f * math.sqrt(a * a * cp * cp + b * b * sp * sp),
+                2.0 * self.f * math.sqrt(a * a * sp * sp + b * b * cp * cp))
+
+    def whole(self, blob, x, y, z, radius, tol, tol_px):
+        """True when the blob's box is the silhouette of one whole sphere at (x, y, z) in C
+        (the area method's answer): width and height within ``tol`` of it plus ``tol_px``.
+        A blob of two spheres of one colour merged, or of one cut by another obstacle or by
+        the water surface, has the area of no sphere: its range came out 10-25 % off."""
+        e = self.sphere_extent(x, y, z, radius)
+        if e is None:
+            return False
+        return (abs(blob.w() - e[0]) <= tol * e[0] + tol_px
+                and abs(blob.h() - e[1]) <= tol * e[1] + tol_px)
+
     def truncated(self, blob, border, shape="sphere"):
         """True when the blob touches the frame border (within ``border`` pixels) where its
         size would be cut: left or right for every shape, top or bottom except for a

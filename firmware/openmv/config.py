@@ -80,6 +80,10 @@ LAT_SIGMA_FRAC = 0.015       # across it. A near blob's pixel noise alone claims
 GATE_CHI2 = 16.0             # association gate on the 3-axis normalised innovation
 CONFIRM_HITS = 3             # detections before a track is reported
 EXPIRY_MS = 500              # a track not seen for this long is dropped (reported LOST once)
+HOLD_MS = 1500               # ... unless it is hidden in a sphere blob that is not whole (a
+                             # merge with another of its colour, or cut): held, up to this long
+WHOLE_TOL = 0.08             # a sphere's blob is whole when its width and height are within
+WHOLE_TOL_PX = 2.0           # this part of its silhouette's (from the area's range), plus this
 ACCEL_SIGMA = 0.03           # white-acceleration process noise, m/s^2/sqrt(Hz)
 VEL_PRIOR_SIGMA = 0.3        # velocity spread of a new track, m/s
 DYNAMIC_SPEED_MIN = 0.03     # m/s: slower than this is static whatever the sigma

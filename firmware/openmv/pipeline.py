@@ -37,6 +37,7 @@ class Camera:
         self.thresholds = [c["lab"] for c in cfg.CLASSES]
         self.last_heartbeat_ms = None
         self.frames = 0
+        self.hidden_boxes = []
 
     def feed(self, data, camera_ms):
         """Bytes from the autopilot, read at camera time camera_ms (unwrapped ms)."""
@@ -58,10 +59,12 @@ class Camera:
         return self.geom.measure(b, cls, cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K, cfg.BORDER_PX)
 
     def measurements(self, blobs, t_ap_ms):
-        """The frame's blobs as tracker measurements in W at autopilot time t_ap_ms."""
+        """The frame's blobs as tracker measurements in W at autopilot time t_ap_ms; the
+        boxes of sphere blobs that are not whole go to self.hidden_boxes (cls, x0, y0, x1, y1)."""
         cfg = self.cfg
         p_robot, R = self.pose.at(t_ap_ms)
         out = []
+        self.hidden_boxes = []
         for b in blobs:
             code = b.code()
             ci = 0
@@ -69,10 +72,18 @@ class Camera:
                 ci += 1
             if ci >= len(cfg.CLASSES) or code != (1 << ci):
                 continue  # a merge of two classes: ambiguous
-            m = self.measure(b, cfg.CLASSES[ci])
+            cls = cfg.CLASSES[ci]
+            m = self.measure(b, cls)
             if m is None:
                 continue
             x, y, z, s_rng, s_lat, half = m
+            if (cls["shape"] == "sphere" and not self.geom.truncated(b, cfg.BORDER_PX)
+                    and not self.geom.whole(b, x, y, z, cls["radius_m"], cfg.WHOLE_TOL, cfg.WHOLE_TOL_PX)):
+                # not one whole sphere: no measurement (it put a still phantom between two
+                # spheres of Figs. 32-33, which a new track took for the moving one); the
+                # tracks inside it are held (self.hidden)
+                self.hidden_boxes.append((ci, b.x(), b.y(), b.x() + b.w(), b.y() + b.h()))
+                continue
             d = math.sqrt(x * x + y * y + z * z)
             fr, fl = cfg.RANGE_SIGMA_FRAC * d, cfg.LAT_SIGMA_FRAC * d
             s_rng = math.sqrt(s_rng * s_rng + fr * fr)
@@ -97,8 +108,24 @@ class Camera:
         t_frame = camera_ms - cfg.FRAME_LATENCY_MS
         t_ap = self.pose.autopilot_ms(t_frame)
         meas = self.measurements(blobs, t_ap)
-        live, lost = self.tracker.step(t_ap, meas)
         p_robot, R = self.pose.at(t_ap)
+        hidden = None
+        if self.hidden_boxes:
+            boxes = self.hidden_boxes
+            geom, lens, margin = self.geom, cfg.LENS_OFFSET_B, cfg.MERGE_MARGIN
+
+            def hidden(t):
+                # the track's predicted centre, from the lens, inside such a blob's box
+                c = _mul_t(R, self._rel(t, p_robot))
+                x = c[0] - lens[0]
+                if x <= 0.0:
+                    return False
+                u, v = geom.project(x, c[1] - lens[1], c[2] - lens[2])
+                for ci, x0, y0, x1, y1 in boxes:
+                    if ci == t.cls and x0 - margin <= u <= x1 + margin and y0 - margin <= v <= y1 + margin:
+                        return True
+                return False
+        live, lost = self.tracker.step(t_ap, meas, hidden)
         out = b""
         if self.last_heartbeat_ms is None or camera_ms - self.last_heartbeat_ms >= cfg.HEARTBEAT_PERIOD_MS:
             self.last_heartbeat_ms = camera_ms

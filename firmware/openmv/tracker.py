@@ -113,10 +113,13 @@ class Tracker:
                 return tid
         return 0
 
-    def step(self, t_ms, meas):
+    def step(self, t_ms, meas, hidden=None):
         """One frame at autopilot time t_ms. ``meas``: list of (cls_index, (x, y, z) in W,
-        (var_x, var_y, var_z), half_height). Returns (live, lost): the confirmed tracks after
-        the update and the tracks dropped in this frame."""
+        (var_x, var_y, var_z), half_height); ``hidden(track)``, if given, is True for a
+        track (predicted to t_ms) that the frame shows only inside a blob it could not
+        measure: not updated, it is held up to HOLD_MS after its last detection instead of
+        EXPIRY_MS. Returns (live, lost): the confirmed tracks after the update and the
+        tracks dropped in this frame."""
         cfg = self.cfg
         for t in self.tracks:
             t.predict(t_ms, self.q)
@@ -151,8 +154,10 @@ class Tracker:
         live = []
         lost = []
         keep = []
-        for t in self.tracks:
-            if t_ms - t.seen_ms > cfg.EXPIRY_MS:
+        for ti in range(len(self.tracks)):
+            t = self.tracks[ti]
+            age = t_ms - t.seen_ms
+            if age > cfg.EXPIRY_MS and (age > cfg.HOLD_MS or hidden is None or not hidden(t)):
                 if t.hits >= cfg.CONFIRM_HITS:
                     lost.append(t)
                 continue
