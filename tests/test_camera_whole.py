@@ -89,7 +89,7 @@ def test_two_merged_spheres_and_one_cut_by_the_surface_are_not_whole():
         d = math.dist(np.asarray(m[:3]), np.asarray(front) - np.asarray(robot) - LENS)
         assert whole(b, m) == ok, back_deg
         assert (d <= 0.01) if ok else (d >= 0.05), f"the area method is {d:.3f} m off at {back_deg} deg"
-    # half above the water (centred at the surface, 1.5 m ahead): the area method 20 % far
+    # half above the water (centred at the surface, 1.5 m ahead): the area method over 10 % far
     sc = Scene(**pool, obstacles=(Obstacle("sphere", (1.7, 0.0, 0.0), 0.125, color_rgb=RED),))
     (b, m), = sphere_blobs(sc)
     rng = float(np.linalg.norm(m[:3]))

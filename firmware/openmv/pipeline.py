@@ -81,7 +81,7 @@ class Camera:
                     and not self.geom.whole(b, x, y, z, cls["radius_m"], cfg.WHOLE_TOL, cfg.WHOLE_TOL_PX)):
                 # not one whole sphere: no measurement (it put a still phantom between two
                 # spheres of Figs. 32-33, which a new track took for the moving one); the
-                # tracks inside it are held (self.hidden)
+                # tracks inside it are held (step's ``hidden``)
                 self.hidden_boxes.append((ci, b.x(), b.y(), b.x() + b.w(), b.y() + b.h()))
                 continue
             d = math.sqrt(x * x + y * y + z * z)
