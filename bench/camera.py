@@ -217,7 +217,7 @@ def detection_vs_range(ranges=RANGES, frames=60, seed=3):
 def cost_per_frame(frames=60):
     from hil.camera import replay
     from hil.camera.render import Renderer
-    from hil.camera.runner import SCRIPT_DIR, lens_pose, load_config
+    from hil.camera.runner import SCRIPT_DIR, find_blobs, lens_pose, load_config
     from hil.camera.scene import Obstacle, Scene
     from hil.openmv import image
     cfg = load_config(SCRIPT_DIR)
@@ -228,13 +228,10 @@ def cost_per_frame(frames=60):
     rend = Renderer(sc, seed=1)
     o, R = lens_pose(sc.robot_pose(), cfg["LENS_OFFSET_B"])
     imgs = [image.Image.from_array(rend.render(o, R, sc.obstacle_states(2 + k / 20))) for k in range(frames)]
-    th = [c["lab"] for c in cfg["CLASSES"]]
     t0 = time.perf_counter()
     for img in imgs:
         img._lab = None
-        img.find_blobs(th, x_stride=cfg["X_STRIDE"], y_stride=cfg["Y_STRIDE"], pixels_threshold=cfg["PIXELS_THRESHOLD"],
-                       area_threshold=cfg["AREA_THRESHOLD"], merge=True, margin=cfg["MERGE_MARGIN"],
-                       merge_cb=lambda a, b: a.code() == b.code())
+        find_blobs(img, cfg)
     fb_ms = (time.perf_counter() - t0) / frames * 1000
     doc = replay.record(sc, frames, seed=1, robot=lambda t: (0.05 * t, 0, 0.2, 0, 0, math.radians(3) * t))
     with tempfile.TemporaryDirectory() as tmp:

@@ -16,7 +16,7 @@ import pytest
 
 from hil.camera import replay
 from hil.camera.render import Renderer
-from hil.camera.runner import REPO, SCRIPT_DIR, lens_pose, load_config
+from hil.camera.runner import REPO, SCRIPT_DIR, find_blobs, lens_pose, load_config
 from hil.camera.scene import Obstacle, Scene
 from hil.openmv import image
 from hil.openmv.board import Board
@@ -48,10 +48,7 @@ def blobs(sc, seed=1, code=1):
     rend = Renderer(sc, seed=seed)
     o, R = lens_pose(sc.robot_pose(), CFG["LENS_OFFSET_B"])
     img = image.Image.from_array(rend.render(o, R, sc.obstacle_states(0.0)))
-    found = img.find_blobs([c["lab"] for c in CFG["CLASSES"]], x_stride=CFG["X_STRIDE"], y_stride=CFG["Y_STRIDE"],
-                           pixels_threshold=CFG["PIXELS_THRESHOLD"], area_threshold=CFG["AREA_THRESHOLD"],
-                           merge=True, margin=CFG["MERGE_MARGIN"], merge_cb=lambda a, b: a.code() == b.code())
-    return [b for b in found if b.code() == code]
+    return [b for b in find_blobs(img, CFG) if b.code() == code]
 
 
 def clipped(b, cls=SPHERE):

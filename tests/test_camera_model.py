@@ -135,7 +135,7 @@ def test_model_side_clip_agrees_with_the_render_path_on_a_grid():
     # camera script's measure_clipped on the rendered frame; they may differ only within
     # 0.6 deg of the edge of the window where the script measures (pixel quantisation)
     from hil.camera.render import Renderer
-    from hil.camera.runner import SCRIPT_DIR, lens_pose, load_config
+    from hil.camera.runner import SCRIPT_DIR, find_blobs, lens_pose, load_config
     from hil.openmv import image
     from hil.openmv.board import Board
     cfg = load_config(SCRIPT_DIR)
@@ -148,9 +148,7 @@ def test_model_side_clip_agrees_with_the_render_path_on_a_grid():
                 sc, c = _edge_scene(r, side * brg)
                 o, R = lens_pose(sc.robot_pose(), cfg["LENS_OFFSET_B"])
                 img = image.Image.from_array(Renderer(sc, seed=1).render(o, R, sc.obstacle_states(0.0)))
-                bl = img.find_blobs([k["lab"] for k in cfg["CLASSES"]], x_stride=cfg["X_STRIDE"], y_stride=cfg["Y_STRIDE"],
-                                    pixels_threshold=cfg["PIXELS_THRESHOLD"], area_threshold=cfg["AREA_THRESHOLD"],
-                                    merge=True, margin=cfg["MERGE_MARGIN"], merge_cb=lambda a, b: a.code() == b.code())
+                bl = find_blobs(img, cfg)
                 got = any(b.code() == 1 and geom.truncated(b, cfg["BORDER_PX"]) and geom.measure_clipped(
                     b, cfg["CLASSES"][0], cfg["CLIP_EDGE_SIGMA_PX"], cfg["CLIP_MIN_W_PX"], cfg["CLIP_MIN_H_PX"],
                     cfg["BORDER_PX"]) is not None for b in bl)

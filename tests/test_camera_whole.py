@@ -16,7 +16,7 @@ import numpy as np
 
 from hil.camera import measure, replay
 from hil.camera.render import Renderer
-from hil.camera.runner import SCRIPT_DIR, lens_pose, load_config
+from hil.camera.runner import SCRIPT_DIR, find_blobs, lens_pose, load_config
 from hil.camera.scene import Obstacle, Scene
 from hil.openmv import image
 from hil.openmv.board import Board
@@ -35,11 +35,8 @@ def sphere_blobs(sc):
     rend = Renderer(sc, seed=1)
     o, R = lens_pose(sc.robot_pose(), CFG["LENS_OFFSET_B"])
     img = image.Image.from_array(rend.render(o, R, sc.obstacle_states(0.0)))
-    found = img.find_blobs([c["lab"] for c in CFG["CLASSES"]], x_stride=CFG["X_STRIDE"], y_stride=CFG["Y_STRIDE"],
-                           pixels_threshold=CFG["PIXELS_THRESHOLD"], area_threshold=CFG["AREA_THRESHOLD"],
-                           merge=True, margin=CFG["MERGE_MARGIN"], merge_cb=lambda a, b: a.code() == b.code())
     out = []
-    for b in found:
+    for b in find_blobs(img, CFG):
         if b.code() == 1 and not GEOM.truncated(b, CFG["BORDER_PX"]):
             out.append((b, GEOM.measure(b, SPHERE, CFG["BEARING_SIGMA_PX"], CFG["AREA_SIGMA_K"], CFG["BORDER_PX"])))
     return out

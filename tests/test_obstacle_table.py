@@ -107,4 +107,3 @@ def test_a_new_camera_track_of_a_moving_entry_keeps_its_velocity_and_dynamic_fla
         report(1000 + 50 * k, 9, -0.5 + 0.005 * k, 0.05, 0.02, 1)
     e = [o for o in tab.o if o.used]
     assert e[0].v[1] == pytest.approx(0.05, abs=0.01)
-

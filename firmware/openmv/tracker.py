@@ -154,8 +154,7 @@ class Tracker:
         live = []
         lost = []
         keep = []
-        for ti in range(len(self.tracks)):
-            t = self.tracks[ti]
+        for t in self.tracks:
             age = t_ms - t.seen_ms
             if age > cfg.EXPIRY_MS and (age > cfg.HOLD_MS or hidden is None or not hidden(t)):
                 if t.hits >= cfg.CONFIRM_HITS:

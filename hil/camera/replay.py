@@ -13,7 +13,7 @@ from pathlib import Path
 from hil.openmv import image
 
 from .render import Renderer
-from .runner import REPO, SCRIPT_DIR, lens_pose, load_config
+from .runner import REPO, SCRIPT_DIR, find_blobs, lens_pose, load_config
 
 REPLAY = REPO / "tests" / "camera_replay.py"
 WASM_RUNNER = REPO / "tools" / "mpy_wasm.mjs"
@@ -31,7 +31,6 @@ def record(scene, frames: int, seed: int = 0, robot=None, dialect=None) -> dict:
     rend = Renderer(scene, seed=seed)
     robot = robot or (lambda t: scene.robot_pose())
     ap = dialect.MAVLink(None, srcSystem=1, srcComponent=1)
-    thresholds = [c["lab"] for c in cfg["CLASSES"]]
     out = []
     period = 1.0 / scene.camera.fps
     next_pose = 0.0
@@ -49,10 +48,7 @@ def record(scene, frames: int, seed: int = 0, robot=None, dialect=None) -> dict:
             next_pose += 0.1
         o, R = lens_pose(robot(t), cfg["LENS_OFFSET_B"])
         img = image.Image.from_array(rend.render(o, R, scene.obstacle_states(t)))
-        blobs = img.find_blobs(thresholds, x_stride=cfg["X_STRIDE"], y_stride=cfg["Y_STRIDE"],
-                               pixels_threshold=cfg["PIXELS_THRESHOLD"],
-                               area_threshold=cfg["AREA_THRESHOLD"], merge=True,
-                               margin=cfg["MERGE_MARGIN"], merge_cb=lambda a, b: a.code() == b.code())
+        blobs = find_blobs(img, cfg)
         out.append([int(round(t * 1000)), rx.hex(),
                     [[b.x(), b.y(), b.w(), b.h(), b.pixels(), b.cxf(), b.cyf(), b.code()] for b in blobs]])
     return {"frames": out}

@@ -32,6 +32,14 @@ REPO = Path(__file__).resolve().parents[2]
 SCRIPT_DIR = REPO / "firmware" / "openmv"
 
 
+def find_blobs(img, cfg: dict):
+    """The blobs main.py finds in ``img``: its find_blobs arguments from ``cfg`` (load_config),
+    blobs of one class merged."""
+    return img.find_blobs([c["lab"] for c in cfg["CLASSES"]], x_stride=cfg["X_STRIDE"], y_stride=cfg["Y_STRIDE"],
+                          pixels_threshold=cfg["PIXELS_THRESHOLD"], area_threshold=cfg["AREA_THRESHOLD"],
+                          merge=True, margin=cfg["MERGE_MARGIN"], merge_cb=lambda a, b: a.code() == b.code())
+
+
 def load_config(script_dir) -> dict:
     """The camera's config.py as a dict (plain Python, executed in isolation)."""
     path = Path(script_dir) / "config.py"
