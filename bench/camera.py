@@ -16,7 +16,8 @@ per-frame cost, render+emulation speed, and the table the camera model reads.
   over the reports whose truth is such a view, and the detection rate on such frames; the
   table's ``clipped_*`` columns.
 - Cost per frame: find_blobs (emulated, CPython), track + pack under CPython and under
-  MicroPython 1.26 (WebAssembly port), and an estimate for the H7 at 480 MHz.
+  MicroPython 1.26 (WebAssembly port), and an estimate for the H7 at 480 MHz; the same with
+  a near sphere cut by the frame, which the pipeline fits (camgeom.measure_cut) every frame.
 - Render + emulation: frames per wall second of CameraRunner (render, main.py) for a still
   and for a moving robot with three obstacles.
 ``--table`` writes the camera model's table (what ``camera = "model"`` draws from).
@@ -249,6 +250,31 @@ def cost_per_frame(frames=60):
     return res
 
 
+def cost_near_cut(frames=40):
+    """Track + pack per frame with a near sphere at the edge of the view (the fit,
+    camgeom.measure_cut, in every frame): 0.75 m from the lens at 47 deg right and 0.15 m
+    above it, coming at the lens at 0.1 m/s (tests/test_camera_cut.py's pipeline case), under
+    CPython and the WebAssembly MicroPython, and the H7 estimate of that part."""
+    from hil.camera import replay
+    from hil.camera.scene import Obstacle, Scene
+    b = math.radians(47.0)
+    u = (math.cos(b), math.sin(b), 0.0)
+    lens = (0.20, 0.0, 0.0)
+    c = (lens[0] + 0.75 * u[0], lens[1] + 0.75 * u[1], 0.5 - 0.15)
+    sc = Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=(0.0, 0.0, 0.5),
+               obstacles=(Obstacle("sphere", c, 0.125, velocity_mps=tuple(-0.1 * x for x in u), color_rgb=RED),))
+    doc = replay.record(sc, frames, seed=2)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = replay.write_inputs(doc, Path(tmp) / "near.json")
+        cpy = replay.replay_cpython(path)
+        why = replay.wasm_available()
+        mpy = None if why else replay.replay_micropython(path)
+    wasm_ms = None if mpy is None else mpy.cost_us / mpy.frames / 1000
+    return {"frames": frames, "track_pack_cpython_ms": cpy.cost_us / cpy.frames / 1000,
+            "track_pack_micropython_wasm_ms": wasm_ms,
+            "h7_track_pack_ms_range": None if wasm_ms is None else [wasm_ms * k for k in H7_PER_WASM]}
+
+
 def h7_estimate(wasm_ms, link_bytes=0.0):
     """Frame rate of main.py on the H7 at 480 MHz, as an estimate (not a measurement).
     find_blobs: OpenMV's forum figure (3 ms, QQVGA grayscale, one threshold, 216 MHz M7) is
@@ -367,7 +393,8 @@ def run(out: Path, table: Path | None = None, quick: bool = False) -> dict:
     clip_det = detection_clipped_vs_range(ranges, frames=20 if quick else 40)
     res = {"errors_vs_range": rows, "detection_vs_range": det,
            "clipped_errors_vs_range": clip_rows, "clipped_detection_vs_range": clip_det,
-           "cost": cost_per_frame(30 if quick else 60), "render": render_speed(40 if quick else 100)}
+           "cost": cost_per_frame(30 if quick else 60), "cost_near_cut": cost_near_cut(20 if quick else 40),
+           "render": render_speed(40 if quick else 100)}
     at2 = [r for r in rows if r["range_m"] == 2.0 and r.get("n")]
     if at2:
         r = at2[0]
@@ -419,6 +446,12 @@ def summary(res: dict) -> str:
         lines.append(f"H7 estimate: find_blobs {h['find_blobs_ms']:.1f} ms + track/pack {h['track_pack_ms_range'][0]:.1f}..{h['track_pack_ms_range'][1]:.1f} ms"
                      f" + UART write {h['uart_write_ms']:.1f} ms ({c['link_bytes_per_frame']:.0f} B)"
                      f" -> {h['fps_range'][0]:.0f}..{h['fps_range'][1]:.0f} fps (sensor cap {SENSOR_MAX_FPS:.0f})")
+    n = res.get("cost_near_cut")
+    if n:
+        lines.append(f"with a near sphere cut by the frame (fitted every frame): track+pack CPython {n['track_pack_cpython_ms']:.3f} ms"
+                     + (f", MicroPython wasm {n['track_pack_micropython_wasm_ms']:.3f} ms, H7 estimate"
+                        f" {n['h7_track_pack_ms_range'][0]:.1f}..{n['h7_track_pack_ms_range'][1]:.1f} ms"
+                        if n["track_pack_micropython_wasm_ms"] is not None else ""))
     rs = res["render"]
     lines.append(f"render + emulation + main.py (QVGA, 3 obstacles): still robot {rs['still_fps']:.0f} fps, moving robot {rs['moving_fps']:.0f} fps")
     return "\n".join(lines)

@@ -4,13 +4,16 @@ firmware's table in W. Native build and AVR image."""
 
 from __future__ import annotations
 
+import csv
 import math
 import struct
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hil.scenario import load
+from hil.sim import belief
 from hil.sim.run import run_scenario
 from sur import dialect
 
@@ -59,6 +62,13 @@ def test_the_table_matches_the_truth(tmp_path, backend):
         if z is not None:  # depth: biased up by 0.1-0.2 m today (see docs/camera.md, left open)
             zs = sorted(m.z for m in ms)
             assert -0.2 <= zs[len(zs) // 2] - z <= 0.05, zs
+    # the same through avoid.png's table panel (hil.sim.belief), from obstacles.csv: after the
+    # first report the sphere is in the table at every sample, within 10 % of its range
+    with open(tmp_path / "obstacles.csv") as f:
+        obstacles = [(r["t_s"], r["id"], r["shape"], r["x_m"], r["y_m"]) for r in csv.DictReader(f)]
+    err = belief.errors([belief.entry(t, m) for t, m in _tracks(tmp_path / "host.tlog")], obstacles)[0]
+    late = err[err[:, 0] >= 6.0, 1]
+    assert len(late) >= 50 and np.all(np.isfinite(late)) and float(late.max()) <= 0.15, late
 
 
 @pytest.mark.native
@@ -107,3 +117,25 @@ def test_a_new_camera_track_of_a_moving_entry_keeps_its_velocity_and_dynamic_fla
         report(1000 + 50 * k, 9, -0.5 + 0.005 * k, 0.05, 0.02, 1)
     e = [o for o in tab.o if o.used]
     assert e[0].v[1] == pytest.approx(0.05, abs=0.01)
+
+
+def test_the_belief_panel_matches_entries_to_the_truth():
+    """hil.sim.belief (avoid.png's table panel) on hand-made SUR_TRACK entries: an entry is in
+    the table while it was told within HEARD_S, moved on with its velocity for its age (at most
+    EXTRAP_S, as avoid.c), and an obstacle with no entry within MATCH_M is a gap (NaN)."""
+    # entry id 7 told at 0.0 and 0.3 s: at (1, 0) moving +x at 0.1 m/s, reported 0.2 s before
+    entries = [(0.0, 7, 1.0, 0.0, 0.1, 0.0, 0.2, 1), (0.3, 7, 1.03, 0.0, 0.1, 0.0, 0.2, 1)]
+    # obstacle 0 where the entry predicts it; obstacle 1 2 m away from it
+    obstacles = [(t, 0, "sphere", 1.0 + 0.1 * (t + 0.2), 0.0) for t in (0.0, 0.2, 0.5, 0.7, 0.9)]
+    obstacles += [(t, 1, "sphere", 3.0, 0.0) for t in (0.0, 0.5)]
+    err = belief.errors(entries, obstacles)
+    e0 = err[0]
+    assert list(e0[:, 0]) == [0.0, 0.2, 0.5, 0.7, 0.9]
+    assert np.allclose(e0[:3, 1], 0.0, atol=1e-9)          # predicted along its velocity
+    assert abs(e0[3, 1]) < 1e-9                             # 0.4 s after the last telling: still held
+    assert np.isnan(e0[4, 1])                               # 0.6 s after: gone
+    assert np.all(np.isnan(err[1][:, 1]))                   # nothing within MATCH_M of obstacle 1
+    # an old entry stops moving after EXTRAP_S: told at 20 s with age 15 s
+    old = [(20.0, 3, 0.0, 0.0, 0.1, 0.0, 15.0, 1)]
+    e = belief.errors(old, [(20.0, 0, "sphere", belief.EXTRAP_S * 0.1, 0.0)])[0]
+    assert abs(e[0, 1]) < 1e-9

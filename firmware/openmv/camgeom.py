@@ -56,6 +56,19 @@
 # camera is level with the face, but 0.2 m above or below it the face's rim is an ellipse
 # whose top is not the centre's row, and the range came out up to 20 % short, beyond any
 # honest sigma. A cylinder needs no such case (its width must be whole).
+#
+# Any other cut of a sphere's silhouette by the frame (measure_cut): a near sphere at the edge
+# of the view is cut at a corner, or at one side with its top and bottom tangent points beyond
+# the border (so the blob's top and bottom rows are not tangents). Its box's four edges, its
+# pixels and its centroid are predicted for a trial centre g (over R): each silhouette edge is
+# its tangent line where the tangent point lies in the frame, else where the cone crosses the
+# frame's border beyond it, clamped to the frame; the pixels and centroid are the chords of
+# the cone's rows (a quadratic per row, CUT_ROWS rows by the midpoint rule) clipped to the
+# frame. Levenberg-Marquardt on g (3 unknowns, 7 residuals in sigmas: edges CLIP_EDGE_SIGMA_PX,
+# sqrt(pixels) CUT_AREA_SIGMA of it, the centroid half an edge's sigma; finite-difference
+# Jacobian), from the guess that the box's uncut extent is the diameter. The box and pixels
+# alone leave two solutions for a corner cut (the area against g0 rises, then falls); the
+# centroid tells them apart. 1-sigma from the fit's covariance.
 import math
 
 
@@ -157,6 +170,16 @@ class Pinhole:
             return None
         return self.cu + self.f * p[1] / p0
 
+    def tangent_v(self, p, u):
+        """Row where column line u touches the silhouette cone of a sphere centred at p (in
+        C): the centre direction less its component along the column plane's normal."""
+        s = (u - self.cu) / self.f
+        k = (s * p[0] - p[1]) / (1.0 + s * s)
+        p0 = p[0] - k * s
+        if p0 <= 0.0:
+            return None
+        return self.cv + self.f * p[2] / p0
+
     def measure_clipped(self, blob, cls, edge_sigma_px, min_w, min_h, border=1):
         """As ``measure`` for a sphere's blob cut by the left or the right frame border only
         (top and bottom rows inside): the centre from the three edges (see the top of this
@@ -201,6 +224,202 @@ class Pinhole:
             var_l += dx * dx + dy * dy + dz * dz - dr * dr
         return (p[0], p[1], p[2], math.sqrt(var_r) + 0.002, math.sqrt(var_l),
                 cls["half_height_m"])
+
+    def _cut_view(self, g, rows):
+        """The visible part of the silhouette of the sphere g (its centre over R, |g| =
+        1 / sin a) in the frame: (left, right, top, bottom) in continuous pixels, and its
+        pixels and centroid (u, v) over the rows ``rows`` = (y0, y1, n) by the midpoint rule
+        on n rows, or None. A silhouette edge is its tangent line
+        where the tangent point is in the frame, else where the cone crosses the frame's
+        border beyond that point."""
+        g0 = g[0]
+        g1 = g[1]
+        g2 = g[2]
+        e = g0 * g0 - 1.0
+        G = g0 * g0 + g1 * g1 + g2 * g2 - 1.0
+        if e <= 0.0 or G <= 0.0:
+            return None
+        f = self.f
+        cu = self.cu
+        cv = self.cv
+        W = float(self.width)
+        H = float(self.height)
+        out = []
+        for axis in (0, 1):  # 0: columns (left, right) from g1; 1: rows (top, bottom) from g2
+            ga = g1 if axis == 0 else g2
+            gb = g2 if axis == 0 else g1
+            h = math.sqrt(g0 * g0 + ga * ga - 1.0)
+            lim_b = H if axis == 0 else W
+            c_b = cv if axis == 0 else cu
+            lim_a = W if axis == 0 else H
+            c_a = cu if axis == 0 else cv
+            for sign in (-1.0, 1.0):
+                ta = (g0 * ga + sign * h) / e  # the tangent line (column s or row t)
+                # the tangent point: along the other axis, the centre direction less its
+                # component along the line's plane normal (tangent_u / tangent_v)
+                k = (ta * g0 - ga) / (1.0 + ta * ta)
+                p0 = g0 - k * ta
+                if p0 <= 0.0:
+                    return None
+                tb = c_b + f * gb / p0
+                if 0.0 <= tb <= lim_b:
+                    edge = c_a + f * ta
+                else:
+                    # where the cone crosses the border line (the other axis at 0 or lim_b)
+                    sb = ((0.0 if tb < 0.0 else lim_b) - c_b) / f
+                    q = g0 + gb * sb
+                    A = ga * ga - G
+                    B = 2.0 * ga * q
+                    C = q * q - G * (1.0 + sb * sb)
+                    D = B * B - 4.0 * A * C
+                    if A >= 0.0 or D < 0.0:
+                        return None
+                    sq = math.sqrt(D)
+                    r1 = (-B + sq) / (2.0 * A)
+                    r2 = (-B - sq) / (2.0 * A)
+                    edge = c_a + f * (r1 if sign < 0 else r2)
+                if edge < 0.0:
+                    edge = 0.0
+                if edge > lim_a:
+                    edge = lim_a
+                out.append(edge)
+        A = g1 * g1 - G
+        if A >= 0.0:
+            return None
+        area = 0.0
+        mu = 0.0
+        mv = 0.0
+        dv = (rows[1] - rows[0]) / rows[2]
+        v = rows[0] + 0.5 * dv
+        while v < rows[1]:
+            tv = (v - cv) / f
+            q = g0 + g2 * tv
+            B = 2.0 * g1 * q
+            C = q * q - G * (1.0 + tv * tv)
+            D = B * B - 4.0 * A * C
+            if D > 0.0:
+                sq = math.sqrt(D)
+                ua = cu + f * (-B + sq) / (2.0 * A)
+                ub = cu + f * (-B - sq) / (2.0 * A)
+                if ua < 0.0:
+                    ua = 0.0
+                if ub > W:
+                    ub = W
+                if ub > ua:
+                    area += ub - ua
+                    mu += (ub - ua) * (ua + ub) * 0.5
+                    mv += (ub - ua) * v
+            v += dv
+        if area <= 0.0:
+            return None
+        out.append(area * dv)
+        out.append(mu / area)
+        out.append(mv / area)
+        return out
+
+    def _cut_res(self, g, obs, rows, s_edge, s_area):
+        """Residuals (in sigmas) of the sphere g against the blob's box, pixels and
+        centroid (the centroid's sigma half an edge's)."""
+        m = self._cut_view(g, rows)
+        if m is None:
+            return None
+        r = [(m[k] - obs[k]) / s_edge for k in range(4)]
+        r.append((math.sqrt(m[4]) - math.sqrt(obs[4])) / s_area)
+        r.append((m[5] - obs[5]) * 2.0 / s_edge)
+        r.append((m[6] - obs[6]) * 2.0 / s_edge)
+        return r
+
+    def measure_cut(self, blob, cls, edge_sigma_px, area_rel_sigma, max_rms, max_rel_sigma, rows_max,
+                    border=1):
+        """As ``measure`` for a sphere's blob cut by the frame's border anywhere (a near
+        sphere at the edge of the view, or cut at a corner): the centre whose silhouette,
+        cut by the frame as the camera cuts it, has the blob's box and pixels, by
+        Gauss-Newton steps (Levenberg-Marquardt damped) on g = centre / R from the guess that
+        the box's uncut edges are the silhouette's; the pixels and centroid over at most
+        ``rows_max`` rows. Residuals: each edge against
+        ``edge_sigma_px``, sqrt(pixels) against ``area_rel_sigma`` of it; 1-sigma from the
+        fit's covariance. None when it does not converge to an RMS residual of ``max_rms``
+        sigmas, the solution is not in front of the lens, or its range's 1-sigma is over
+        ``max_rel_sigma`` of the range."""
+        if cls["shape"] != "sphere":
+            return None
+        pixels = float(blob.pixels())
+        if pixels <= 0.0:
+            return None
+        R = cls["radius_m"]
+        f = self.f
+        x0 = float(blob.x())
+        x1 = float(blob.x() + blob.w())
+        y0 = float(blob.y())
+        y1 = float(blob.y() + blob.h())
+        obs = (x0, x1, y0, y1, pixels, blob.cxf() + 0.5, blob.cyf() + 0.5)
+        rows = (y0, y1, min(blob.h(), rows_max))
+        cut_l = x0 < border
+        cut_r = x1 > self.width - border
+        cut_t = y0 < border
+        cut_b = y1 > self.height - border
+        # the guess: the uncut extent is the silhouette's diameter
+        rho = 0.5 * max(x1 - x0, y1 - y0)
+        uc = x0 + rho if cut_r and not cut_l else (x1 - rho if cut_l and not cut_r else 0.5 * (x0 + x1))
+        vc = y1 - rho if cut_t and not cut_b else (y0 + rho if cut_b and not cut_t else 0.5 * (y0 + y1))
+        ray = self.ray(uc, vc)
+        n = math.sqrt(ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2])
+        sa = math.sin(math.atan(rho / f) / n)
+        if sa <= 0.0:
+            return None
+        g = [ray[0] / n / sa, ray[1] / n / sa, ray[2] / n / sa]
+        s_area = area_rel_sigma * math.sqrt(pixels)
+        lam = 1e-3
+        r = self._cut_res(g, obs, rows, edge_sigma_px, s_area)
+        if r is None:
+            return None
+        cost = sum(x * x for x in r)
+        JtJ = None
+        gain = 0.0
+        for _ in range(12):
+            J = []
+            for k in range(3):
+                h = 1e-4 * (abs(g[k]) + 1.0)
+                gk = list(g)
+                gk[k] += h
+                rk = self._cut_res(gk, obs, rows, edge_sigma_px, s_area)
+                if rk is None:
+                    return None
+                J.append([(rk[i] - r[i]) / h for i in range(7)])
+            JtJ = [[sum(J[a][i] * J[b][i] for i in range(7)) for b in range(3)] for a in range(3)]
+            Jtr = [sum(J[a][i] * r[i] for i in range(7)) for a in range(3)]
+            while True:
+                M = [[JtJ[a][b] * ((1.0 + lam) if a == b else 1.0) for b in range(3)] for a in range(3)]
+                d = _solve3(M, [-x for x in Jtr])
+                if d is None:
+                    return None
+                gn = [g[k] + d[k] for k in range(3)]
+                rn = self._cut_res(gn, obs, rows, edge_sigma_px, s_area)
+                cn = sum(x * x for x in rn) if rn is not None else None
+                if cn is not None and cn <= cost:
+                    g, r, gain, cost = gn, rn, cost - cn, cn
+                    lam *= 0.3
+                    break
+                lam *= 10.0
+                if lam > 1e6:
+                    break
+            # no step taken, or the last one gained under 1 % (converged)
+            if lam > 1e6 or gain < 0.01 * (cost + gain) or cost < 0.01:
+                break
+        if math.sqrt(cost / 7.0) > max_rms or g[0] <= 1.0:
+            return None
+        C = _inv3(JtJ)
+        if C is None:
+            return None
+        p = (R * g[0], R * g[1], R * g[2])
+        dn = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+        u = (p[0] / dn, p[1] / dn, p[2] / dn)
+        var_r = R * R * sum(u[a] * C[a][b] * u[b] for a in range(3) for b in range(3))
+        var_t = R * R * (C[0][0] + C[1][1] + C[2][2])
+        s_r = math.sqrt(max(var_r, 0.0)) + 0.002
+        if s_r > max_rel_sigma * dn:
+            return None  # ill-conditioned (a sliver of a sphere beside the lens)
+        return (p[0], p[1], p[2], s_r, math.sqrt(max(var_t - var_r, 0.0)), cls["half_height_m"])
 
     def measure(self, blob, cls, bearing_sigma_px, area_sigma_k, border=1):
         """Position (x, y, z) in C of the centre of the obstacle's vertical extent, 1-sigma
@@ -311,3 +530,25 @@ class Pinhole:
         if zb is not None:
             return zb - half_cfg, half_cfg
         return x * (v - cv) / f, max(half_cfg, 0.5 * blob.h() * x / f)
+
+
+def _det3(M):
+    return (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1])
+            - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0])
+            + M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]))
+
+
+def _inv3(M):
+    d = _det3(M)
+    if d == 0.0:
+        return None
+    return [[(M[(j + 1) % 3][(i + 1) % 3] * M[(j + 2) % 3][(i + 2) % 3]
+              - M[(j + 1) % 3][(i + 2) % 3] * M[(j + 2) % 3][(i + 1) % 3]) / d for j in range(3)]
+            for i in range(3)]
+
+
+def _solve3(M, b):
+    inv = _inv3(M)
+    if inv is None:
+        return None
+    return [sum(inv[i][j] * b[j] for j in range(3)) for i in range(3)]

@@ -45,6 +45,16 @@ CLIP_EDGE_SIGMA_PX = 1.0     # 1-sigma of one edge of a clipped blob as the trac
                              # which a white-noise Kalman filter would otherwise trust too much
                              # (bench/camera.py: reported sigma_vel 0.6x of the velocity error
                              # at 0.5 px, 0.8x at 1.0 px, 2 m)
+# Any other cut of a sphere (a near one at the edge of the view: cut at a corner, or its
+# tangent points beyond the border) is fitted (camgeom.measure_cut): the silhouette the frame
+# cuts, against the blob's box (each edge CLIP_EDGE_SIGMA_PX) and the square root of its
+# pixels (this part of it: the rendered limb's threshold makes the area ~1 % short)
+CUT_AREA_SIGMA = 0.01
+CUT_MIN_W_PX = 16            # the visible part at least this wide and high: a narrower sliver's
+CUT_MIN_H_PX = 32            # fit is far by 4-40 % (its limb is most of it), beyond its sigma
+CUT_MAX_RMS = 2.0            # the fit's RMS residual in sigmas at most, else no measurement
+CUT_MAX_REL_SIGMA = 0.25     # ... and its range's 1-sigma at most this part of the range
+CUT_ROWS = 12                # the fit's pixels and centroid over this many rows at most (its cost)
 
 # One entry per colour class, in find_blobs threshold order (blob.code() = 1 << index; a
 # pixel goes to the first class that takes it). The defaults are tuned on the renderer's

@@ -53,9 +53,15 @@ class Camera:
         """One blob of class cls in C: camgeom's (x, y, z, s_rng, s_lat, half) or None."""
         cfg = self.cfg
         if self.geom.truncated(b, cfg.BORDER_PX, cls["shape"]):
-            # cut at the left or right only: from its edges, with their larger sigma
-            return self.geom.measure_clipped(b, cls, cfg.CLIP_EDGE_SIGMA_PX, cfg.CLIP_MIN_W_PX,
-                                             cfg.CLIP_MIN_H_PX, cfg.BORDER_PX)
+            # cut at the left or right only: from its edges, with their larger sigma; else
+            # (a near sphere at the edge of the view): its cut silhouette fitted
+            m = self.geom.measure_clipped(b, cls, cfg.CLIP_EDGE_SIGMA_PX, cfg.CLIP_MIN_W_PX,
+                                          cfg.CLIP_MIN_H_PX, cfg.BORDER_PX)
+            if m is None and b.w() >= cfg.CUT_MIN_W_PX and b.h() >= cfg.CUT_MIN_H_PX:
+                m = self.geom.measure_cut(b, cls, cfg.CLIP_EDGE_SIGMA_PX, cfg.CUT_AREA_SIGMA,
+                                          cfg.CUT_MAX_RMS, cfg.CUT_MAX_REL_SIGMA, cfg.CUT_ROWS,
+                                          cfg.BORDER_PX)
+            return m
         return self.geom.measure(b, cls, cfg.BEARING_SIGMA_PX, cfg.AREA_SIGMA_K, cfg.BORDER_PX)
 
     def measurements(self, blobs, t_ap_ms):

@@ -8,8 +8,11 @@ table's probability at its range. A sphere whose disc crosses the left or right 
 view counts too when the camera script would measure it from its edges
 (camgeom.measure_clipped; :func:`side_clip`: its top and bottom inside the frame, its
 silhouette's top and bottom points in the visible part, at least CLIP_MIN_W_PX x
-CLIP_MIN_H_PX visible), with the table's ``clipped_*`` columns (measured on the render path
-on such views) in place of the whole view's while its last detection was clipped. Tracks
+CLIP_MIN_H_PX visible), and a sphere cut anywhere else by the frame when the script would fit
+its cut silhouette (camgeom.measure_cut; :func:`cut_fit`: at least CUT_MIN_W_PX x
+CUT_MIN_H_PX visible), with the table's ``clipped_*`` columns (measured on the render path
+on side-clipped views; the fit is within 3.5 % in range on rendered near views,
+tests/test_camera_cut.py) in place of the whole view's while its last detection was cut. Tracks
 follow the camera's rules (config.py): confirmed after CONFIRM_HITS detections, reported
 every frame while alive, reported once with FLAG_LOST EXPIRY_MS after the last detection. A
 report is the truth (relative to the robot, body axes; velocity over the water) plus errors:
@@ -109,6 +112,36 @@ def side_clip(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
     return True
 
 
+def cut_fit(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
+    """True when a sphere of ``radius_m`` centred at ``c`` (lens frame) is cut by the frame
+    and the camera script would fit its cut silhouette (camgeom.Pinhole.measure_cut, when
+    measure_clipped does not take it): the visible part of its silhouette's box at least
+    CUT_MIN_W_PX wide and CUT_MIN_H_PX high (the fit converges on every such rendered view of
+    tests/test_camera_cut.py)."""
+    w = width or cfg["WIDTH"]
+    h = height or cfg["HEIGHT"]
+    f = f or (w / 2.0) / math.tan(math.radians(cfg["HFOV_DEG"]) / 2.0)
+    dist = float(np.linalg.norm(c))
+    if dist <= radius_m:
+        return False
+    c0, c1, c2 = (float(x) / dist for x in c)
+    k = radius_m / dist
+    den = c0 * c0 - k * k
+    if den <= 0.0:
+        return False
+    box = []
+    for cx, cc in ((c1, w / 2.0), (c2, h / 2.0)):
+        r = k * math.sqrt(max(c0 * c0 + cx * cx - k * k, 0.0))
+        box += [cc + f * (c0 * cx - r) / den, cc + f * (c0 * cx + r) / den]
+    u0, u1, v0, v1 = box
+    border = cfg["BORDER_PX"]
+    if u0 >= border and u1 <= w - border and v0 >= border and v1 <= h - border:
+        return False                         # whole: the area method
+    vis_w = min(u1, w) - max(u0, 0.0)
+    vis_h = min(v1, h) - max(v0, 0.0)
+    return vis_w >= cfg["CUT_MIN_W_PX"] and vis_h >= cfg["CUT_MIN_H_PX"]
+
+
 class _Track:
     def __init__(self, tid, t):
         self.id = tid
@@ -176,12 +209,12 @@ class CameraModel:
             az = math.atan2(c[1], c[0])
             el = math.atan2(c[2], c[0])
             clipped = False
-            if abs(az) + ang > self.half_h:
-                if o.shape != "sphere" or not side_clip(c, o.radius_m, self.cfg, self.width, self.height, self.f):
+            if abs(az) + ang > self.half_h or (o.shape != "cylinder" and abs(el) + ang > self.half_v):
+                if o.shape != "sphere" or not (
+                        side_clip(c, o.radius_m, self.cfg, self.width, self.height, self.f)
+                        or cut_fit(c, o.radius_m, self.cfg, self.width, self.height, self.f)):
                     continue
                 clipped = True
-            elif o.shape != "cylinder" and abs(el) + ang > self.half_v:
-                continue
             seen.append((dist, az, el, ang, o, clipped))
         seen.sort(key=lambda s: s[0])
         out = []

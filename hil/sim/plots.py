@@ -1,8 +1,10 @@
 """track.png: the run from above (pool, path, targets with their acceptance circles, obstacles
 and their paths) and the depth over time with the targets' depths; avoid.png (runs with
 obstacles): the avoidance state the robot reported (SUR_AVOIDANCE), its timing (time to the
-zone against k max(t_L, t_R)) and the true surface clearance over time (matplotlib, Agg, no
-global pyplot state)."""
+zone against k max(t_L, t_R)), the true surface clearance over time, and what the robot's
+obstacle table held (SUR_TRACK): per obstacle the distance from its true centre to the nearest
+entry, a gap where the robot did not know it was there (belief.py) (matplotlib, Agg, no global
+pyplot state)."""
 
 from __future__ import annotations
 
@@ -74,8 +76,10 @@ def avoid_png(scn, rec, tele, start_t) -> bytes:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(11, 6.4))
-    a1, a2, a3 = fig.add_subplot(3, 1, 1), fig.add_subplot(3, 1, 2), fig.add_subplot(3, 1, 3)
+    from .belief import MATCH_M, errors
+
+    fig = Figure(figsize=(11, 8.4))
+    a1, a2, a3, a4 = (fig.add_subplot(4, 1, k) for k in (1, 2, 3, 4))
     av = np.asarray(tele.avoid, dtype=float) if tele.avoid else np.zeros((0, 6))
     if len(av):
         a1.step(av[:, 0], av[:, 1], where="post", color="tab:purple")
@@ -95,10 +99,18 @@ def avoid_png(scn, rec, tele, start_t) -> bytes:
         a3.plot(cl[:, 0], cl[:, 1], lw=1.0, color="tab:green", label="true surface clearance (nearest obstacle)")
         a3.axhline(0.0, color="tab:red", lw=0.8, label="contact")
         a3.set_ylim(min(-0.05, float(cl[:, 1].min()) - 0.05), min(2.0, float(cl[:, 1].max()) + 0.1))
-    a3.set_xlabel("t (s)")
     a3.set_ylabel("m")
     a3.legend(loc="upper right", fontsize=7)
-    for ax in (a1, a2, a3):
+    for oid, e in sorted(errors(tele.track, rec.obstacles).items()):
+        a4.plot(e[:, 0], e[:, 1], lw=1.0, label=f"O{oid}")
+    a4.set_ylim(0.0, MATCH_M)
+    a4.set_xlabel("t (s)")
+    a4.set_ylabel("m")
+    a4.set_title("the robot's obstacle table (SUR_TRACK): distance from each obstacle's true centre to the "
+                 f"nearest entry (none within {MATCH_M:g} m: a gap)", fontsize=9)
+    if tele.track:
+        a4.legend(loc="upper right", fontsize=7, ncol=5)
+    for ax in (a1, a2, a3, a4):
         if start_t is not None:
             ax.axvline(start_t, color="0.6", lw=0.6, ls=":")
     fig.tight_layout()

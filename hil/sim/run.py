@@ -31,6 +31,7 @@ from sur import dialect, wpl
 from sur.errors import LinkError, SurError
 
 from .backend import Backend, open_backend
+from .belief import entry as belief_entry
 from .hostlink import PacketTap, SimClockLink, SimSerial, TlogWriter
 from .world import OBSTACLES_HZ, TRUTH_HZ, World
 
@@ -92,11 +93,15 @@ class _Telemetry:
         self.reached: dict[int, float] = {}
         self.texts: list[tuple[float, str]] = []
         self.avoid: list[tuple] = []        # SUR_AVOIDANCE: (t, state, t_zone, t_left, t_right, clearance)
+        self.track: list[tuple] = []        # SUR_TRACK: the obstacle table's entries (belief.entry)
 
     def __call__(self, t: float, m) -> None:
         kind = m.get_type()
         if kind == "SUR_AVOIDANCE":
             self.avoid.append((t, int(m.state), m.t_zone, m.t_left, m.t_right, m.clearance))
+            return
+        if kind == "SUR_TRACK":
+            self.track.append(belief_entry(t, m))
             return
         if kind == "SUR_STATUS":
             self.mode = m.mode
