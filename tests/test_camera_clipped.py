@@ -6,49 +6,13 @@ tracks such a sphere where it used to drop it."""
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
+from camera_views import CFG, GEOM, LENS, SPHERE, YELLOW, blobs, scene
 from hil.camera import replay
-from hil.camera.render import Renderer
-from hil.camera.runner import REPO, SCRIPT_DIR, find_blobs, lens_pose, load_config
-from hil.camera.scene import Obstacle, Scene
-from hil.openmv import image
-from hil.openmv.board import Board
-
-RED = (220, 40, 40)
-YELLOW = (230, 220, 40)
-CFG = load_config(SCRIPT_DIR)
-CAMGEOM = Board(lambda t: None).load_module(SCRIPT_DIR, "camgeom")
-GEOM = CAMGEOM.Pinhole(CFG["WIDTH"], CFG["HEIGHT"], CFG["HFOV_DEG"])
-SPHERE = CFG["CLASSES"][0]
-ROBOT = (0.0, 0.0, 0.5)
-LENS = np.asarray(CFG["LENS_OFFSET_B"], dtype=float)   # the robot is level, yaw 0
-
-
-def scene(range_m, bearing_deg, dz=0.0, shape="sphere", radius=0.125, color=RED, speed=0.0):
-    """A still robot at 0.5 m depth and one obstacle ``range_m`` from the lens at
-    ``bearing_deg`` (right positive), ``dz`` below the lens, approaching it at ``speed``; a
-    pool large enough to hold it."""
-    b = math.radians(bearing_deg)
-    u = np.array([math.cos(b), math.sin(b), 0.0])
-    rel = range_m * u + np.array([0.0, 0.0, dz])
-    c = np.asarray(ROBOT) + LENS + rel
-    sc = Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=ROBOT,
-               obstacles=(Obstacle(shape, tuple(c), radius, velocity_mps=tuple(-speed * u), color_rgb=color),))
-    return sc, rel
-
-
-def blobs(sc, seed=1, code=1):
-    rend = Renderer(sc, seed=seed)
-    o, R = lens_pose(sc.robot_pose(), CFG["LENS_OFFSET_B"])
-    img = image.Image.from_array(rend.render(o, R, sc.obstacle_states(0.0)))
-    return [b for b in find_blobs(img, CFG) if b.code() == code]
 
 
 def clipped(b, cls=SPHERE):
@@ -178,13 +142,7 @@ def test_same_numbers_under_micropython_as_under_cpython(tmp_path):
                              (2.5, -44.0, 0.1), (1.0, 48.0, 0.0), (1.5, 20.0, 0.0)):
         recs += [[b.x(), b.y(), b.w(), b.h(), b.pixels(), b.cxf(), b.cyf(), b.code()]
                  for b in blobs(scene(range_m, brg, dz)[0])]
-    path = tmp_path / "blobs.json"
-    path.write_text(json.dumps({"blobs": recs}))
-    script = replay.REPLAY  # its "blobs" input: each blob measured, the numbers bit for bit
-    cpy = subprocess.run([sys.executable, str(script), str(path), str(SCRIPT_DIR)], capture_output=True, text=True,
-                         timeout=120, check=True).stdout.splitlines()
-    mpy = subprocess.run(["node", str(replay.WASM_RUNNER), str(SCRIPT_DIR), str(script), str(path)],
-                         capture_output=True, text=True, timeout=300, check=True).stdout.splitlines()
+    cpy, mpy = replay.measure_both(recs, tmp_path / "blobs.json")  # Camera.measure, bit for bit
     assert (cpy[0], mpy[0]) == ("impl cpython", "impl micropython")
     assert len(cpy) == len(recs) + 1
     assert sum(line != "none" for line in cpy[1:]) >= 6, "the clipped ones and the whole one measured"

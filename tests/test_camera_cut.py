@@ -9,46 +9,16 @@ pipeline tracking a sphere that comes at the robot from the edge of the view."""
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 
+from camera_views import CFG, GEOM, LENS, SPHERE, blobs, scene
 from hil.camera import replay
-from hil.camera.render import Renderer
-from hil.camera.runner import SCRIPT_DIR, find_blobs, lens_pose, load_config
-from hil.camera.scene import Obstacle, Scene
-from hil.openmv import image
-from hil.openmv.board import Board
-
-RED = (220, 40, 40)
-CFG = load_config(SCRIPT_DIR)
-CAMGEOM = Board(lambda t: None).load_module(SCRIPT_DIR, "camgeom")
-GEOM = CAMGEOM.Pinhole(CFG["WIDTH"], CFG["HEIGHT"], CFG["HFOV_DEG"])
-SPHERE = CFG["CLASSES"][0]
-ROBOT = (0.0, 0.0, 0.5)
-LENS = np.asarray(CFG["LENS_OFFSET_B"], dtype=float)   # the robot is level, yaw 0
-
-
-def scene(range_m, bearing_deg, dz=0.0, speed=0.0):
-    """A still robot at 0.5 m depth and a red sphere (r 0.125 m) ``range_m`` from the lens at
-    ``bearing_deg`` (right positive), ``dz`` below the lens, coming at the lens at ``speed``."""
-    b = math.radians(bearing_deg)
-    u = np.array([math.cos(b), math.sin(b), 0.0])
-    rel = range_m * u + np.array([0.0, 0.0, dz])
-    c = np.asarray(ROBOT) + LENS + rel
-    sc = Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=ROBOT,
-               obstacles=(Obstacle("sphere", tuple(c), 0.125, velocity_mps=tuple(-speed * u), color_rgb=RED),))
-    return sc, rel
 
 
 def biggest_blob(sc):
-    rend = Renderer(sc, seed=1)
-    o, R = lens_pose(sc.robot_pose(), CFG["LENS_OFFSET_B"])
-    img = image.Image.from_array(rend.render(o, R, sc.obstacle_states(0.0)))
-    bl = [b for b in find_blobs(img, CFG) if b.code() == 1]
+    bl = blobs(sc)
     return max(bl, key=lambda b: b.pixels()) if bl else None
 
 
@@ -135,13 +105,7 @@ def test_same_numbers_under_micropython_as_under_cpython(tmp_path):
         b = biggest_blob(scene(range_m, brg, dz)[0])
         assert GEOM.truncated(b, CFG["BORDER_PX"]) and clipped(b) is None
         recs.append([b.x(), b.y(), b.w(), b.h(), b.pixels(), b.cxf(), b.cyf(), b.code()])
-    path = tmp_path / "blobs.json"
-    path.write_text(json.dumps({"blobs": recs}))
-    script = replay.REPLAY  # its "blobs" input: each blob measured, the numbers bit for bit
-    cpy = subprocess.run([sys.executable, str(script), str(path), str(SCRIPT_DIR)], capture_output=True, text=True,
-                         timeout=120, check=True).stdout.splitlines()
-    mpy = subprocess.run(["node", str(replay.WASM_RUNNER), str(SCRIPT_DIR), str(script), str(path)],
-                         capture_output=True, text=True, timeout=300, check=True).stdout.splitlines()
+    cpy, mpy = replay.measure_both(recs, tmp_path / "blobs.json")  # Camera.measure, bit for bit
     assert (cpy[0], mpy[0]) == ("impl cpython", "impl micropython")
     assert len(cpy) == len(recs) + 1
     assert all(line != "none" for line in cpy[1:]), cpy

@@ -104,3 +104,18 @@ def write_inputs(doc: dict, path: Path) -> Path:
     path.write_text(json.dumps(doc))
     return path
 
+
+
+def measure_both(blobs: list, path: Path) -> tuple[list[str], list[str]]:
+    """Each blob ([x, y, w, h, pixels, cxf, cyf, code]) measured by the pipeline's
+    Camera.measure under CPython and under the WebAssembly MicroPython: their output lines
+    (the first names the interpreter; then one line per blob, "none" or its numbers)."""
+    why = wasm_available()
+    if why:
+        raise RuntimeError(why)
+    write_inputs({"blobs": blobs}, path)
+    cpy = subprocess.run([sys.executable, str(REPLAY), str(path), str(SCRIPT_DIR)], capture_output=True, text=True,
+                         timeout=120, check=True).stdout.splitlines()
+    mpy = subprocess.run(["node", str(WASM_RUNNER), str(SCRIPT_DIR), str(REPLAY), str(path)],
+                         capture_output=True, text=True, timeout=300, check=True).stdout.splitlines()
+    return cpy, mpy
