@@ -170,16 +170,6 @@ class Pinhole:
             return None
         return self.cu + self.f * p[1] / p0
 
-    def tangent_v(self, p, u):
-        """Row where column line u touches the silhouette cone of a sphere centred at p (in
-        C): the centre direction less its component along the column plane's normal."""
-        s = (u - self.cu) / self.f
-        k = (s * p[0] - p[1]) / (1.0 + s * s)
-        p0 = p[0] - k * s
-        if p0 <= 0.0:
-            return None
-        return self.cv + self.f * p[2] / p0
-
     def measure_clipped(self, blob, cls, edge_sigma_px, min_w, min_h, border=1):
         """As ``measure`` for a sphere's blob cut by the left or the right frame border only
         (top and bottom rows inside): the centre from the three edges (see the top of this
@@ -229,9 +219,8 @@ class Pinhole:
         """The visible part of the silhouette of the sphere g (its centre over R, |g| =
         1 / sin a) in the frame: (left, right, top, bottom) in continuous pixels, and its
         pixels and centroid (u, v) over the rows ``rows`` = (y0, y1, n) by the midpoint rule
-        on n rows, or None. A silhouette edge is its tangent line
-        where the tangent point is in the frame, else where the cone crosses the frame's
-        border beyond that point."""
+        on n rows, or None. A silhouette edge is its tangent line where the tangent point is
+        in the frame, else where the cone crosses the frame's border beyond that point."""
         g0 = g[0]
         g1 = g[1]
         g2 = g[2]
@@ -256,7 +245,7 @@ class Pinhole:
             for sign in (-1.0, 1.0):
                 ta = (g0 * ga + sign * h) / e  # the tangent line (column s or row t)
                 # the tangent point: along the other axis, the centre direction less its
-                # component along the line's plane normal (tangent_u / tangent_v)
+                # component along the line's plane normal (as tangent_u)
                 k = (ta * g0 - ga) / (1.0 + ta * ta)
                 p0 = g0 - k * ta
                 if p0 <= 0.0:
@@ -333,11 +322,11 @@ class Pinhole:
                     border=1):
         """As ``measure`` for a sphere's blob cut by the frame's border anywhere (a near
         sphere at the edge of the view, or cut at a corner): the centre whose silhouette,
-        cut by the frame as the camera cuts it, has the blob's box and pixels, by
+        cut by the frame as the camera cuts it, has the blob's box, pixels and centroid, by
         Gauss-Newton steps (Levenberg-Marquardt damped) on g = centre / R from the guess that
-        the box's uncut edges are the silhouette's; the pixels and centroid over at most
-        ``rows_max`` rows. Residuals: each edge against
-        ``edge_sigma_px``, sqrt(pixels) against ``area_rel_sigma`` of it; 1-sigma from the
+        the box's uncut extent is the silhouette's diameter; the pixels and centroid over at
+        most ``rows_max`` rows. Residuals: each edge against ``edge_sigma_px``, the centroid
+        against half of it, sqrt(pixels) against ``area_rel_sigma`` of it; 1-sigma from the
         fit's covariance. None when it does not converge to an RMS residual of ``max_rms``
         sigmas, the solution is not in front of the lens, or its range's 1-sigma is over
         ``max_rel_sigma`` of the range."""
