@@ -266,6 +266,12 @@ def test_occupied_target_is_skipped_after_confirmation(u):
     put_obstacle(tab, 0, 2.0, 1.0, 0.2, 0.05, -0.035, oid=3, flags=0)
     skips = [bool(u.lib.avoid_update(a, c, tab, r, 2.05, 1.0, 0.2, 0.2, k * 80, 0.08)) for k in range(20)]
     assert skips.index(True) == 12
+    # a static one 0.60 m from the target (R_B + R_O = 0.395 m), seen 10 s ago, its filtered
+    # velocity 0.021 m/s of camera noise towards the target: it is where it was seen, and the
+    # target is free (moved on for 10 s it stood 0.39 m from it: the demo skipped two targets)
+    u.lib.avoid_init(a)
+    put_obstacle(tab, 0, 2.05 - 0.60, 1.0, 0.2, 0.021, 0.0, oid=3, flags=0, t_ms=0)
+    assert not any(u.lib.avoid_update(a, c, tab, r, 2.05, 1.0, 0.2, 0.2, 10000 + k * 80, 0.08) for k in range(20))
 
 
 def test_modes_and_depth_relevance(u):

@@ -218,9 +218,11 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
         }
         float gap = AVOID_R_B_M + o->half_height_m + c->margin_m;
         float zr = c->margin_m + AVOID_R_B_M + o->radius_m;
-        /* a static obstacle on the current target: the robot cannot get there without touching */
+        /* a static obstacle on the current target: the robot cannot get there without touching
+         * (where it was seen: moved on with 0.021 m/s of camera noise for 10 s, S1 of Figs.
+         * 32-33 "occupied" a target 0.63 m from it and the demo skipped two) */
         if (!(o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
-            float ex = tx - ox, ey = ty - oy, zo = AVOID_R_B_M + o->radius_m;
+            float ex = tx - o->p[0], ey = ty - o->p[1], zo = AVOID_R_B_M + o->radius_m;
             float rx = tx - r->x, ry = ty - r->y; /* checked from near: the camera sees it well */
             if (ex * ex + ey * ey < zo * zo && f_abs(tz - o->p[2]) < gap - c->margin_m
                 && rx * rx + ry * ry < AVOID_SKIP_RANGE_M * AVOID_SKIP_RANGE_M) {
