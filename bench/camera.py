@@ -104,15 +104,9 @@ def _clip_scene(range_m, side, start_ahead_m=0.2):
     """A sphere at ``side`` (-1 left, 1 right) x the middle of the clip window, at the lens's
     depth, ``range_m + start_ahead_m`` from the lens and approaching it at CLIP_SPEED_MPS; a
     pool large enough to hold the geometry."""
-    from hil.camera.runner import SCRIPT_DIR, load_config
-    from hil.camera.scene import Obstacle, Scene
+    from hil.camera.runner import lens_view
     lo, hi = clip_window_deg(range_m)
-    b = side * math.radians(0.5 * (lo + hi))
-    lens = np.array(load_config(SCRIPT_DIR)["LENS_OFFSET_B"]) + np.array([0.0, 0.0, 0.5])
-    u = np.array([math.cos(b), math.sin(b), 0.0])
-    c = lens + (range_m + start_ahead_m) * u
-    return Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=(0.0, 0.0, 0.5),
-                 obstacles=(Obstacle("sphere", tuple(c), 0.125, velocity_mps=tuple(-CLIP_SPEED_MPS * u), color_rgb=RED),))
+    return lens_view(range_m + start_ahead_m, side * 0.5 * (lo + hi), speed=CLIP_SPEED_MPS, color=RED)[0]
 
 
 def errors_clipped_vs_range(ranges=RANGES, seeds=(1, 2), duration_s=6.0):
@@ -256,13 +250,8 @@ def cost_near_cut(frames=40):
     above it, coming at the lens at 0.1 m/s (tests/test_camera_cut.py's pipeline case), under
     CPython and the WebAssembly MicroPython, and the H7 estimate of that part."""
     from hil.camera import replay
-    from hil.camera.scene import Obstacle, Scene
-    b = math.radians(47.0)
-    u = (math.cos(b), math.sin(b), 0.0)
-    lens = (0.20, 0.0, 0.0)
-    c = (lens[0] + 0.75 * u[0], lens[1] + 0.75 * u[1], 0.5 - 0.15)
-    sc = Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=(0.0, 0.0, 0.5),
-               obstacles=(Obstacle("sphere", c, 0.125, velocity_mps=tuple(-0.1 * x for x in u), color_rgb=RED),))
+    from hil.camera.runner import lens_view
+    sc, _ = lens_view(0.75, 47.0, dz=-0.15, speed=0.1, color=RED)
     doc = replay.record(sc, frames, seed=2)
     with tempfile.TemporaryDirectory() as tmp:
         path = replay.write_inputs(doc, Path(tmp) / "near.json")

@@ -101,13 +101,9 @@ def test_model_is_deterministic_for_a_seed():
 
 def _edge_scene(range_m, bearing_deg):
     """A still sphere ``range_m`` from the lens at ``bearing_deg`` (right positive), level
-    with it, in a pool large enough (the scene of tests/test_camera_clipped.py)."""
-    from hil.camera.runner import SCRIPT_DIR, load_config
-    lens = np.array(load_config(SCRIPT_DIR)["LENS_OFFSET_B"]) + np.array([0.0, 0.0, 0.5])
-    b = np.radians(bearing_deg)
-    c = lens + range_m * np.array([np.cos(b), np.sin(b), 0.0])
-    return Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=(0.0, 0.0, 0.5),
-                 obstacles=(Obstacle("sphere", tuple(c), 0.125, color_rgb=RED),)), c - lens
+    with it, in a pool large enough (hil.camera.runner.lens_view)."""
+    from hil.camera.runner import lens_view
+    return lens_view(range_m, bearing_deg, color=RED)
 
 
 def test_model_reports_a_side_clipped_sphere_when_the_render_path_does_and_not_a_sliver():
@@ -135,22 +131,18 @@ def test_model_reports_a_near_sphere_cut_at_a_corner_when_the_render_path_does()
     # 0.5 m from the lens at 46 deg right and 0.15 m above it: cut at the right border and the
     # top, which the render path fits (camgeom.measure_cut); the model reports it too, with
     # the clipped statistics, and both are near the truth
-    from hil.camera.runner import SCRIPT_DIR, load_config
-    lens = np.array(load_config(SCRIPT_DIR)["LENS_OFFSET_B"]) + np.array([0.0, 0.0, 0.5])
-    b = np.radians(46.0)
-    c = lens + 0.5 * np.array([np.cos(b), np.sin(b), 0.0]) + np.array([0.0, 0.0, -0.15])
-    sc = Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=(0.0, 0.0, 0.5),
-               obstacles=(Obstacle("sphere", tuple(c), 0.125, color_rgb=RED),))
+    from hil.camera.runner import SCRIPT_DIR, lens_view, load_config
+    sc, rel = lens_view(0.5, 46.0, dz=-0.15, color=RED)
     cfg = load_config(SCRIPT_DIR)
-    assert model.cut_fit(c - lens, 0.125, cfg) and not model.side_clip(c - lens, 0.125, cfg)
+    assert model.cut_fit(rel, 0.125, cfg) and not model.side_clip(rel, 0.125, cfg)
     rendered, _ = measure.run(sc, 3.5, seed=21)
     modelled, _ = measure.run(sc, 3.5, seed=21, camera_mode="model")
     assert len(rendered) >= 20 and len(modelled) >= 20
     for pairs in (rendered, modelled):
-        rel = np.array([p.range_error() / np.linalg.norm(p.p_true_b) for p in pairs])
-        assert abs(float(rel.mean())) <= 0.03 and max(abs(p.bearing_error_deg()) for p in pairs) <= 1.0
+        err = np.array([p.range_error() / np.linalg.norm(p.p_true_b) for p in pairs])
+        assert abs(float(err.mean())) <= 0.03 and max(abs(p.bearing_error_deg()) for p in pairs) <= 1.0
     # the old model (side_clip alone) dropped it: its disc crosses the top of the view too
-    assert abs(np.degrees(np.arctan2(-(c - lens)[2], (c - lens)[0]))) + np.degrees(np.arcsin(0.125 / np.linalg.norm(c - lens))) \
+    assert abs(np.degrees(np.arctan2(-rel[2], rel[0]))) + np.degrees(np.arcsin(0.125 / np.linalg.norm(rel))) \
         > np.degrees(np.arctan(np.tan(np.radians(cfg["HFOV_DEG"] / 2)) * cfg["HEIGHT"] / cfg["WIDTH"]))
 
 

@@ -64,25 +64,22 @@ def load_table(path=TABLE) -> dict:
     return doc
 
 
-def side_clip(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
-    """True when a sphere of ``radius_m`` centred at ``c`` (lens frame, body axes: x forward,
-    y right, z down) crosses the left or right frame edge only and the camera script would
-    measure it from its edges (camgeom.Pinhole.measure_clipped's tests on its noise-free
-    silhouette: the extreme rows inside the frame by BORDER_PX, the top and bottom rows'
-    tangent points inside it, the visible part at least CLIP_MIN_W_PX wide and CLIP_MIN_H_PX
-    high)."""
+def _silhouette(c, radius_m, cfg: dict, width=None, height=None, f=None):
+    """The box of the silhouette of a sphere of ``radius_m`` centred at ``c`` (lens frame,
+    body axes: x forward, y right, z down) in pixels, with what the callers need of the
+    geometry: (u0, u1, v0, v1, c0, c1, c2, t0, t1, w, h, f), the t's its extreme rows' tan;
+    None when the silhouette is no ellipse (it reaches sideways) or the lens is inside."""
     w = width or cfg["WIDTH"]
     h = height or cfg["HEIGHT"]
     f = f or (w / 2.0) / math.tan(math.radians(cfg["HFOV_DEG"]) / 2.0)
-    cu, cv = w / 2.0, h / 2.0
     dist = float(np.linalg.norm(c))
     if dist <= radius_m:
-        return False
+        return None
     c0, c1, c2 = (float(x) / dist for x in c)
     k = radius_m / dist                      # sin of the cone's half-angle
     den = c0 * c0 - k * k
     if den <= 0.0:
-        return False                         # the silhouette is no ellipse (reaches sideways)
+        return None
 
     def extremes(cx):                        # the lines (rows or columns) that touch the cone
         q = c0 * c0 + cx * cx - k * k
@@ -91,8 +88,20 @@ def side_clip(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
 
     s0, s1 = extremes(c1)
     t0, t1 = extremes(c2)
-    u0, u1 = cu + f * s0, cu + f * s1
-    v0, v1 = cv + f * t0, cv + f * t1
+    return (w / 2.0 + f * s0, w / 2.0 + f * s1, h / 2.0 + f * t0, h / 2.0 + f * t1, c0, c1, c2, t0, t1, w, h, f)
+
+
+def side_clip(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
+    """True when a sphere of ``radius_m`` centred at ``c`` (lens frame, body axes: x forward,
+    y right, z down) crosses the left or right frame edge only and the camera script would
+    measure it from its edges (camgeom.Pinhole.measure_clipped's tests on its noise-free
+    silhouette: the extreme rows inside the frame by BORDER_PX, the top and bottom rows'
+    tangent points inside it, the visible part at least CLIP_MIN_W_PX wide and CLIP_MIN_H_PX
+    high)."""
+    sil = _silhouette(c, radius_m, cfg, width, height, f)
+    if sil is None:
+        return False
+    u0, u1, v0, v1, c0, c1, c2, t0, t1, w, h, f = sil
     border = cfg["BORDER_PX"]
     left, right = u0 < border, u1 > w - border
     if left == right:
@@ -106,7 +115,7 @@ def side_clip(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
         p0 = c0 - (t * c0 - c2) * t / (1.0 + t * t)
         if p0 <= 0.0:
             return False
-        ut = cu + f * c1 / p0
+        ut = w / 2.0 + f * c1 / p0
         if ut < border or ut > w - border:
             return False
     return True
@@ -118,22 +127,10 @@ def cut_fit(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
     measure_clipped does not take it): the visible part of its silhouette's box at least
     CUT_MIN_W_PX wide and CUT_MIN_H_PX high (the fit converges on every such rendered view of
     tests/test_camera_cut.py)."""
-    w = width or cfg["WIDTH"]
-    h = height or cfg["HEIGHT"]
-    f = f or (w / 2.0) / math.tan(math.radians(cfg["HFOV_DEG"]) / 2.0)
-    dist = float(np.linalg.norm(c))
-    if dist <= radius_m:
+    sil = _silhouette(c, radius_m, cfg, width, height, f)
+    if sil is None:
         return False
-    c0, c1, c2 = (float(x) / dist for x in c)
-    k = radius_m / dist
-    den = c0 * c0 - k * k
-    if den <= 0.0:
-        return False
-    box = []
-    for cx, cc in ((c1, w / 2.0), (c2, h / 2.0)):
-        r = k * math.sqrt(max(c0 * c0 + cx * cx - k * k, 0.0))
-        box += [cc + f * (c0 * cx - r) / den, cc + f * (c0 * cx + r) / den]
-    u0, u1, v0, v1 = box
+    u0, u1, v0, v1, w, h = sil[0], sil[1], sil[2], sil[3], sil[9], sil[10]
     border = cfg["BORDER_PX"]
     if u0 >= border and u1 <= w - border and v0 >= border and v1 <= h - border:
         return False                         # whole: the area method

@@ -72,12 +72,16 @@ def _parse(stdout: str) -> Replay:
     return Replay(stdout)
 
 
-def replay_cpython(inputs_path: Path):
+def _cpython(inputs_path: Path) -> str:
     r = subprocess.run([sys.executable, str(REPLAY), str(inputs_path), str(SCRIPT_DIR)],
                        capture_output=True, text=True, timeout=300)
     if r.returncode != 0:
         raise RuntimeError(f"CPython replay failed: {r.stderr[-2000:]}")
-    return _parse(r.stdout)
+    return r.stdout
+
+
+def replay_cpython(inputs_path: Path):
+    return _parse(_cpython(inputs_path))
 
 
 def wasm_available() -> str | None:
@@ -89,7 +93,7 @@ def wasm_available() -> str | None:
     return None
 
 
-def replay_micropython(inputs_path: Path):
+def _micropython(inputs_path: Path) -> str:
     why = wasm_available()
     if why:
         raise RuntimeError(why)
@@ -97,7 +101,11 @@ def replay_micropython(inputs_path: Path):
                        capture_output=True, text=True, timeout=600)
     if r.returncode != 0:
         raise RuntimeError(f"MicroPython replay failed: {r.stderr[-2000:]}")
-    return _parse(r.stdout)
+    return r.stdout
+
+
+def replay_micropython(inputs_path: Path):
+    return _parse(_micropython(inputs_path))
 
 
 def write_inputs(doc: dict, path: Path) -> Path:
@@ -105,17 +113,9 @@ def write_inputs(doc: dict, path: Path) -> Path:
     return path
 
 
-
 def measure_both(blobs: list, path: Path) -> tuple[list[str], list[str]]:
     """Each blob ([x, y, w, h, pixels, cxf, cyf, code]) measured by the pipeline's
     Camera.measure under CPython and under the WebAssembly MicroPython: their output lines
     (the first names the interpreter; then one line per blob, "none" or its numbers)."""
-    why = wasm_available()
-    if why:
-        raise RuntimeError(why)
     write_inputs({"blobs": blobs}, path)
-    cpy = subprocess.run([sys.executable, str(REPLAY), str(path), str(SCRIPT_DIR)], capture_output=True, text=True,
-                         timeout=120, check=True).stdout.splitlines()
-    mpy = subprocess.run(["node", str(WASM_RUNNER), str(SCRIPT_DIR), str(REPLAY), str(path)],
-                         capture_output=True, text=True, timeout=300, check=True).stdout.splitlines()
-    return cpy, mpy
+    return _cpython(path).splitlines(), _micropython(path).splitlines()

@@ -26,7 +26,7 @@ import numpy as np
 from hil.openmv.board import Board
 
 from .render import Renderer, rot_zyx
-from .scene import ObstacleState, Scene
+from .scene import Obstacle, ObstacleState, Scene
 
 REPO = Path(__file__).resolve().parents[2]
 SCRIPT_DIR = REPO / "firmware" / "openmv"
@@ -38,6 +38,21 @@ def find_blobs(img, cfg: dict):
     return img.find_blobs([c["lab"] for c in cfg["CLASSES"]], x_stride=cfg["X_STRIDE"], y_stride=cfg["Y_STRIDE"],
                           pixels_threshold=cfg["PIXELS_THRESHOLD"], area_threshold=cfg["AREA_THRESHOLD"],
                           merge=True, margin=cfg["MERGE_MARGIN"], merge_cb=lambda a, b: a.code() == b.code())
+
+
+def lens_view(range_m, bearing_deg, dz=0.0, shape="sphere", radius=0.125, color=(220, 40, 40), speed=0.0):
+    """A still, level robot at 0.5 m depth and one obstacle ``range_m`` from its lens
+    (config.LENS_OFFSET_B) at ``bearing_deg`` (right positive), ``dz`` below the lens, coming
+    at the lens at ``speed``, in a pool large enough to hold it: (scene, the obstacle's
+    centre relative to the lens). The camera tests' and bench's views near the edge."""
+    lens = np.asarray(load_config(SCRIPT_DIR)["LENS_OFFSET_B"], dtype=float)
+    b = math.radians(bearing_deg)
+    u = np.array([math.cos(b), math.sin(b), 0.0])
+    rel = range_m * u + np.array([0.0, 0.0, dz])
+    c = np.array([0.0, 0.0, 0.5]) + lens + rel
+    sc = Scene(pool_size_m=(6.0, 8.0, 1.2), start_from_corner_m=(1.0, 4.0), robot_start_m=(0.0, 0.0, 0.5),
+               obstacles=(Obstacle(shape, tuple(c), radius, velocity_mps=tuple(-speed * u), color_rgb=color),))
+    return sc, rel
 
 
 def load_config(script_dir) -> dict:

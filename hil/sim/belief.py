@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-__all__ = ["HEARD_S", "EXTRAP_S", "MATCH_M", "Entry", "errors"]
+__all__ = ["HEARD_S", "EXTRAP_S", "MATCH_M", "Entry", "entry", "table_at", "errors"]
 
 HEARD_S = 0.5
 EXTRAP_S = 10.0          # avoid.h AVOID_EXTRAP_S
