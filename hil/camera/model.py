@@ -30,6 +30,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -64,11 +65,26 @@ def load_table(path=TABLE) -> dict:
     return doc
 
 
+class _Silhouette(NamedTuple):
+    u0: float      # the box in pixels: columns
+    u1: float
+    v0: float      # ... rows
+    v1: float
+    c0: float      # the centre's direction (unit)
+    c1: float
+    c2: float
+    t0: float      # the tangents of the extreme rows
+    t1: float
+    w: int         # the frame and the focal length in pixels
+    h: int
+    f: float
+
+
 def _silhouette(c, radius_m, cfg: dict, width=None, height=None, f=None):
     """The box of the silhouette of a sphere of ``radius_m`` centred at ``c`` (lens frame,
     body axes: x forward, y right, z down) in pixels, with what the callers need of the
-    geometry: (u0, u1, v0, v1, c0, c1, c2, t0, t1, w, h, f), the t's its extreme rows' tan;
-    None when the silhouette is no ellipse (it reaches sideways) or the lens is inside."""
+    geometry (_Silhouette); None when the silhouette is no ellipse (it reaches sideways) or
+    the lens is inside."""
     w = width or cfg["WIDTH"]
     h = height or cfg["HEIGHT"]
     f = f or (w / 2.0) / math.tan(math.radians(cfg["HFOV_DEG"]) / 2.0)
@@ -88,7 +104,8 @@ def _silhouette(c, radius_m, cfg: dict, width=None, height=None, f=None):
 
     s0, s1 = extremes(c1)
     t0, t1 = extremes(c2)
-    return (w / 2.0 + f * s0, w / 2.0 + f * s1, h / 2.0 + f * t0, h / 2.0 + f * t1, c0, c1, c2, t0, t1, w, h, f)
+    return _Silhouette(w / 2.0 + f * s0, w / 2.0 + f * s1, h / 2.0 + f * t0, h / 2.0 + f * t1, c0, c1, c2, t0, t1,
+                       w, h, f)
 
 
 def side_clip(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
@@ -130,7 +147,7 @@ def cut_fit(c, radius_m, cfg: dict, width=None, height=None, f=None) -> bool:
     sil = _silhouette(c, radius_m, cfg, width, height, f)
     if sil is None:
         return False
-    u0, u1, v0, v1, w, h = sil[0], sil[1], sil[2], sil[3], sil[9], sil[10]
+    u0, u1, v0, v1, w, h = sil.u0, sil.u1, sil.v0, sil.v1, sil.w, sil.h
     border = cfg["BORDER_PX"]
     if u0 >= border and u1 <= w - border and v0 >= border and v1 <= h - border:
         return False                         # whole: the area method
