@@ -3,6 +3,7 @@
     sur-sim run SCENARIO.toml [--backend native|avr] [--out DIR] [--seed N] [--set KEY=VALUE]... [--no-plots]
     sur-sim campaign CAMPAIGN.toml --out DIR [--workers N | --scheduler tcp://HOST:PORT] [--keep-runs]
     sur-sim openmv SCRIPT.py [--scenario S.toml] [--frames N] [--seed N]
+    sur-sim why RUN T [--window S] [--param NAME=VALUE]... [--png FILE | --no-plot]
 
 Commands are a table, name -> (argparse factory, handler, help); add a row to add one.
 Handlers raise ScenarioError or CommandError for bad input: ``main`` prints
@@ -151,6 +152,53 @@ def _campaign(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- why
+def _why_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run", type=Path, metavar="RUN",
+                   help="a run folder (sur-sim run --out) or a .tlog (sur monitor --tlog)")
+    p.add_argument("t", type=float, metavar="T", help="the time to explain, s since the start (the tlog's clock)")
+    p.add_argument("--window", type=float, default=10.0, metavar="S",
+                   help="replay the avoidance from S seconds before T (default 10)")
+    p.add_argument("--param", dest="params", action="append", default=[], metavar="NAME=VALUE",
+                   help="a robot parameter the tlog does not hold (default: the firmware's; repeatable)")
+    p.add_argument("--png", type=Path, metavar="FILE",
+                   help="the picture (default RUN/why_T.png for a run folder)")
+    p.add_argument("--no-plot", action="store_true", help="text only")
+
+
+def _why(args) -> int:
+    from hil.sim import why
+    given = {}
+    for kv in args.params:
+        name, sep, value = kv.partition("=")
+        try:
+            given[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise CommandError(f"--param {kv!r}: expected NAME=NUMBER")
+    try:
+        run = why.load_run(args.run, given)
+        steps = why.replay(run, args.t, args.window)
+        text = why.explain(run, steps, args.window)
+        png = None
+        if not args.no_plot:
+            png = args.png or (args.run / f"why_{args.t:g}.png" if args.run.is_dir() else None)
+            if png is not None:
+                data = why.plot_png(run, steps)
+                tmp = png.with_name(png.name + ".part")       # nothing half-written
+                tmp.write_bytes(data)
+                tmp.replace(png)
+    except why.WhyError as e:
+        raise CommandError(str(e)) from None
+    except OSError as e:
+        raise CommandError(f"{e.filename or args.run}: {e.strerror or e}") from None
+    sys.stdout.write(text)
+    if png is not None:
+        print(f"picture: {png}")
+    return 0
+
+
 # name -> (argparse factory, handler, help)
 COMMANDS = {
     "run": (_run_parser, _run, "simulate one pool run to its end: the firmware, the pool, the sensors and the "
@@ -159,6 +207,8 @@ COMMANDS = {
     "campaign": (_campaign_parser, _campaign, "run many trials of a base scenario on dask.distributed; "
                                               "trials.csv, summary.csv, paired.csv and report.md in DIR"),
     "openmv": (_openmv_args, _cmd_openmv, "run a camera script under the OpenMV emulation on rendered frames"),
+    "why": (_why_parser, _why, "explain the avoidance's decision at time T of a run: its own code (avoid.c) "
+                               "replayed on the robot's telemetry in host.tlog, beside what the robot reported"),
 }
 
 

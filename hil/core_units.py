@@ -80,6 +80,20 @@ typedef struct {
 } avoid_cfg_t;
 typedef struct { float x, y, z, yaw, yaw_rate; float des_x, des_y, des_yaw, des_speed; } avoid_robot_t;
 typedef struct {
+    float px, py, ox, oy, r, rv, p2, h2, q;
+    bool in_way;
+    ...;
+} avoid_geo_t;
+typedef struct {
+    avoid_geo_t g[4];
+    float s_yaw[2], s_t[2], s_dev[2];
+    float tl, trr, prim_t;
+    int8_t prim;
+    uint8_t conflicts, prim_id, prim_flags, prim_n;
+    bool skip;
+    ...;
+} avoid_work_t;
+typedef struct {
     uint8_t state;
     int8_t side;
     uint8_t obst_id, obst_idx;
@@ -90,8 +104,11 @@ typedef struct {
     uint8_t occ_id;
     uint16_t manoeuvres;
     uint8_t flips;
+    avoid_work_t w;
     ...;
 } avoid_t;
+void avoid_target_changed(avoid_t *a);
+void avoid_reset(avoid_t *a);
 void avoid_init(avoid_t *a);
 bool avoid_update(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const avoid_robot_t *r, float tx,
                   float ty, float tz, float depth_des, uint32_t now_ms, float dt_s);
@@ -155,7 +172,9 @@ def load():
                        include_dirs=[str(native_build.FW), str(core), str(native_build.FW / "port" / "native"),
                                      str(native_build.GEN / "c"), str(native_build.GEN / "c" / "sur")],
                        extra_objects=[str(lib)],
-                       extra_compile_args=v["cflags"], extra_link_args=v["ldflags"] + ["-lm"])
+                       # (MAVLink's generated headers warn in the wrapper, not in the core)
+                       extra_compile_args=v["cflags"] + ["-Wno-address-of-packed-member"],
+                       extra_link_args=v["ldflags"] + ["-lm"])
         for old in built:
             old.unlink()
         ffi.compile(tmpdir=str(out), verbose=False)

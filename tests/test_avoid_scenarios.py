@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -86,3 +87,66 @@ def test_without_avoidance_the_scenario_collides(runs, name):
     rep, out = runs(name, "none")
     assert rep["collisions"] >= 1
     assert true_min_clearance(out) < 0.0
+
+
+# ------------------------------------------------------------------ sur-sim why
+def why_cli(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "hil.cli", "why", *map(str, args)], capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.mark.parametrize("name", ["avoid_static_30", "avoid_dynamic_31"])
+def test_why_replays_the_robots_own_decisions(runs, name):
+    """`sur-sim why` replays avoid.c on the robot's telemetry (host.tlog alone): over the whole
+    run its state is the one the robot reported in nearly every update, and at the robot's
+    first manoeuvre it avoids the obstacle the robot named."""
+    from hil.sim import why
+    _rep, out = runs(name, "timing")
+    run = why.load_run(out)
+    assert run.param_source["AVOID_MODE"] == "robot" and run.params["AVOID_MODE"] == 1.0   # sim.avoid = timing
+    assert run.param_source["AVOID_K"] == "default" and run.params["AVOID_K"] == 2.5       # params.c
+    steps = why.replay(run, run.t_end, window_s=run.t_end)
+    frac, n = why.agreement(run, steps)
+    assert n >= 300 and frac >= 0.97, (frac, n)
+    start = next(r for r in run.reports if r[1] in (2, 3))       # the first reported manoeuvre
+    t = start[0] + 0.3
+    last = why.replay(run, t)[-1]
+    assert last.active and last.state in (2, 3) and last.obst_id == start[2]
+    assert last.side in (-1, 1) and math.isfinite(last.t_zone)
+    rep_now = why.reported_state(run, t)
+    assert abs(math.remainder(last.yaw_cmd - rep_now[6], 2 * math.pi)) < 0.2      # the same heading, rad
+    # the command line: the same, in words and a picture; the table entry beside the truth
+    r = why_cli(out, f"{t:.2f}")
+    assert r.returncode == 0, r.stderr
+    assert f"obstacle {start[2]}, side" in r.stdout and "IN CONFLICT (the primary)" in r.stdout
+    assert "truth: nearest obstacle 0" in r.stdout
+    png = out / f"why_{float(f'{t:.2f}'):g}.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
+def test_why_refuses_what_it_cannot_explain(runs, tmp_path):
+    _rep, out = runs("avoid_static_30", "timing")
+    r = why_cli(tmp_path / "nothing", 5)
+    assert r.returncode == 2 and "no host.tlog" in r.stderr
+    r = why_cli(out, 500, "--no-plot")
+    assert r.returncode == 2 and "outside the run's telemetry" in r.stderr
+    r = why_cli(out, 10, "--param", "NO_SUCH=1", "--png", tmp_path / "w.png")
+    assert r.returncode == 2 and "no such parameter: NO_SUCH" in r.stderr
+    r = why_cli(out, 10, "--param", "AVOID_K", "--png", tmp_path / "w.png")
+    assert r.returncode == 2 and "expected NAME=NUMBER" in r.stderr
+    r = why_cli(out, 10, "--window", 0, "--png", tmp_path / "w.png")
+    assert r.returncode == 2 and "--window must be > 0" in r.stderr
+    assert not list(tmp_path.glob("w.png*"))                      # nothing written
+    junk = tmp_path / "junk.tlog"
+    junk.write_bytes(bytes(range(256)) * 40)
+    r = why_cli(junk, 1)
+    assert r.returncode == 2 and "no position and attitude telemetry" in r.stderr
+    # a tlog cut off mid-record (a recorder stopped) is read up to the cut
+    cut = tmp_path / "cut.tlog"
+    data = (out / "host.tlog").read_bytes()
+    cut.write_bytes(data[:len(data) // 2 + 5])
+    r = why_cli(cut, 10, "--param", "AVOID_K=2.0")
+    assert r.returncode == 0, r.stderr
+    assumed = r.stdout.split("defaults assumed: ")[1].split("\n")[0].split(", ")
+    assert "replayed (avoid.c" in r.stdout and "AVOID_KSIG" in assumed and "AVOID_K" not in assumed
+    assert "parameters given: AVOID_K=2" in r.stdout

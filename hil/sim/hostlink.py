@@ -46,6 +46,8 @@ def read_tlog(path):
     while i + 8 < len(data):
         t_s = struct.unpack_from(">Q", data, i)[0] / 1e6
         i += 8
+        if i + 3 > len(data):
+            break                      # a record cut off (a recorder stopped mid-write)
         n = data[i + 1] + (12 + (13 if data[i + 2] & 1 else 0) if data[i] == 0xFD else 8)
         for m in parser.parse_buffer(data[i:i + n]) or []:
             yield t_s, m
