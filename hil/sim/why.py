@@ -585,7 +585,7 @@ def plot_png(run: Run, steps: list[Step]) -> bytes:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(f"t = {s.t:.2f} s: the table (zones dashed, velocities x5 s)", fontsize=9)
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="upper right", framealpha=0.6)
     ts = [st.t for st in steps]
     at.step(ts, [st.state for st in steps], where="post", color="tab:orange", label="replayed state")
     rep = [r for r in run.reports if ts[0] <= r[0] <= ts[-1]]
