@@ -441,3 +441,28 @@ def test_a_crossing_obstacle_whose_behind_side_is_blocked_is_given_way_to(u):
     # blocked, but the crossing one's path runs over the stopped robot: no giving way
     a = decide([(0.5, 0.6, 0.2, 0.0, -0.1), (0.75, 1.0, 0.2, 0.0, 0.0)])
     assert a.active and a.state in (2, 3)
+
+
+def test_a_tangent_whose_passage_is_beyond_the_wall_is_not_free(u):
+    """Figs. 32-33, S1 and S2 beside the y_max wall: the tangent nearer the course passed the
+    obstacle between it and the wall, where the zone reaches beyond the work volume; the
+    robot went into the gap and touched. The passage (the closest approach, on the zone's
+    boundary) must lie in the volume: the other side is taken."""
+    ffi = u.ffi
+    c = cfg(u, mode=2)
+    c.y_max = 1.83
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    put_obstacle(tab, 0, 1.2, 1.40, 0.3, 0.0, 0.0, flags=0)      # static, 0.10 m south of the course
+    r = ffi.new("avoid_robot_t *", {"x": 0.0, "y": 1.5, "z": 0.3, "des_x": 1, "des_y": 0, "des_yaw": 0,
+                                     "des_speed": 0.15})
+    a = ffi.new("avoid_t *")
+    u.lib.avoid_init(a)
+    u.lib.avoid_update(a, c, tab, r, 2.5, 1.5, 0.3, 0.3, 0, 0.08)
+    assert a.state == 2 and a.active
+    assert a.yaw_cmd < -0.2                                         # south, away from the wall
+    # with the wall far away the nearer tangent, north, is taken
+    c.y_max = 5.0
+    u.lib.avoid_init(a)
+    u.lib.avoid_update(a, c, tab, r, 2.5, 1.5, 0.3, 0.3, 0, 0.08)
+    assert a.state == 2 and a.yaw_cmd > 0.2

@@ -339,6 +339,20 @@ static void candidate(avoid_work_t *w, const avoid_cfg_t *c, uint8_t i, int8_t s
         }
     }
     float wt = worst_time(w->g, c, &w->r, vx, vy);
+    /* where the robot passes the obstacle (the closest approach of the relative motion, on
+     * the zone's boundary) must be in the work volume: beside a wall, a tangent that leads
+     * between the obstacle and the wall has no room there (Figs. 32-33: S1 and S2 stand
+     * 0.27-0.33 m from the y_max side of the volume, their zones 0.5 m; the robot took the
+     * gap, nearer its course, and touched them: contacts 33 -> 15 over seeds 1-32) */
+    float rx = vx - gi->ox, ry = vy - gi->oy;
+    float v2 = rx * rx + ry * ry;
+    if (wt > 0.0f && v2 > 1e-6f) {
+        float ts = (gi->px * rx + gi->py * ry) / v2;
+        float ax = w->r.x + vx * ts, ay = w->r.y + vy * ts;
+        if (ts > 0.0f && (ax < c->x_min || ax > c->x_max || ay < c->y_min || ay > c->y_max)) {
+            wt = -1.0f;
+        }
+    }
     float dv = pid_wrap_pi(yaw - w->r.des_yaw);
     float dev = f_abs(dv);
     uint8_t j = dv >= 0.0f ? 1u : 0u;
