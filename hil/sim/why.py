@@ -21,7 +21,10 @@ It is a reconstruction: the table's report counts (the young-track rule) come fr
 camera.tlog when it is there (else tracks count as mature), the firmware's updates run on its
 50 Hz estimate rather than the 10 Hz telemetry. ``agreement`` says how often the replayed
 state is the state the robot reported (SUR_AVOIDANCE) over the window: low agreement says
-the explanation is not to be trusted.
+the explanation is not to be trusted. The code replayed is this tree's avoid.c: a tlog of
+another firmware version is explained by today's rules (seed 12 of Figs. 32-33, swum by the
+firmware before the passage rule, agrees in 84 % of its updates, against 96-97 % for runs
+of the firmware replayed).
 
 Where the run has truth.csv and obstacles.csv (a simulated run), the explanation adds the
 truth at T: the robot's true position and each entry's nearest true obstacle.
@@ -39,17 +42,20 @@ from pathlib import Path
 
 import numpy as np
 
+from sur import dialect
+from sur.mission import decode_item
+
 from . import belief
 from .hostlink import read_tlog
+from .plots import AVOID_STATES as STATES
+from .run import POSITION_COMMANDS
 
 __all__ = ["WhyError", "Run", "Step", "load_run", "replay", "explain", "plot_png", "STATES", "UPDATE_S"]
 
 UPDATE_S = 0.08                 # ctl.c: every 4th 50 Hz step
 TRACK_S = 0.1                   # app.c: one SUR_TRACK every 5th step, the used entries in turn
 TRACK_SLACK_S = 0.06
-STATES = ["clear", "watch", "avoid", "emergency", "depth", "give way"]
 MISSION_STATE_ACTIVE = 3
-POSITION_COMMANDS = {16, 17, 18, 19, 31, 82}
 LOS_MIN_M = 0.05                # guide.h: nearer than this the line of sight keeps its heading
 NEAR_M = 2.5                    # true obstacles this near the robot are listed (obst.h OBST_VIEW_FAR_M)
 # the parameters the replay needs (avoid_cfg_t and the guidance's speed)
@@ -85,7 +91,6 @@ class Run:
     pos: np.ndarray                      # t, x, y, z (the robot's estimate, W)
     att: np.ndarray                      # t, yaw (unwrapped), yaw rate
     tracks: list                         # (t, SUR_TRACK message), in time order
-    track_times: list                    # their t
     reports: list                        # (t, state, obstacle id, t_zone, t_left, t_right, yaw_cmd) of SUR_AVOIDANCE
     items: dict                          # seq -> (x, y, z) of the position items
     current: list                        # (t, seq, mission_state) of MISSION_CURRENT
@@ -113,13 +118,14 @@ def load_run(run_dir, given: dict[str, float] | None = None) -> Run:
     items: dict[int, tuple] = {}
     robot_params: dict[str, float] = {}
     clock = []
+    mav = dialect.load()
     try:
         for t, m in read_tlog(tlog):
             ty = m.get_type()
             if ty == "MISSION_ITEM_INT":
                 if not _robot(m) and m.command in POSITION_COMMANDS:
-                    s = 1e4 if m.frame in (1, 7, 8, 9) else 1.0
-                    items[m.seq] = (m.x / s, m.y / s, float(m.z))
+                    it = decode_item(mav, m)
+                    items[m.seq] = (it.x, it.y, it.z)
                 continue
             if not _robot(m):
                 continue
@@ -159,8 +165,7 @@ def load_run(run_dir, given: dict[str, float] | None = None) -> Run:
             params[name], source[name] = defaults[name], "default"
     a = np.array(att, dtype=float)
     a[:, 1] = np.unwrap(a[:, 1])
-    run = Run(path=run_dir, pos=np.array(pos, dtype=float), att=a, tracks=tracks,
-              track_times=[t for t, _ in tracks], reports=reports, items=items,
+    run = Run(path=run_dir, pos=np.array(pos, dtype=float), att=a, tracks=tracks, reports=reports, items=items,
               current=current, reached=reached, texts=texts, params=params, param_source=source,
               clock_s=float(np.median(clock)), t_end=max(pos[-1][0], att[-1][0]))
     if run_dir.is_dir():
@@ -242,31 +247,36 @@ def _interp(arr: np.ndarray, t: float) -> np.ndarray:
     return np.array([np.interp(t, arr[:, 0], arr[:, k]) for k in range(1, arr.shape[1])])
 
 
+def _t(row) -> float:
+    return row[0]
+
+
 def _last(rows: list, t: float):
     """The last row of (t, ...) rows at or before t, or None."""
-    i = bisect.bisect_right([r[0] for r in rows], t)
+    i = bisect.bisect_right(rows, t, key=_t)
     return rows[i - 1] if i else None
 
 
 def _mission_at(run: Run, t: float) -> tuple[int, bool]:
-    """(current seq, avoidance running) at t."""
-    cur = _last(run.current, t)
-    if cur is None or cur[2] != MISSION_STATE_ACTIVE or cur[1] not in run.items:
-        return (cur[1] if cur else -1), False
-    seq = cur[1]
-    since = cur[0]
-    for tc, s, _st in reversed([c for c in run.current if c[0] <= t]):
-        if s != seq:
-            break
-        since = tc
-    done = any(s == seq and since - 0.5 <= tr <= t for tr, s in run.reached)
-    return seq, not done
+    """(current seq, avoidance running) at t: the mission active and the item not reached
+    since it became current."""
+    i = bisect.bisect_right(run.current, t, key=_t)
+    if i == 0:
+        return -1, False
+    seq, state = run.current[i - 1][1:]
+    if state != MISSION_STATE_ACTIVE or seq not in run.items:
+        return seq, False
+    k = i - 1
+    while k > 0 and run.current[k - 1][1] == seq:
+        k -= 1
+    since = run.current[k][0]
+    return seq, not any(s == seq and since - 0.5 <= tr <= t for tr, s in run.reached)
 
 
 def _table(run: Run, ffi, tab, slots: dict, t: float, now_ms: int) -> list[Entry]:
     """Fill the cffi table with the entries told within HEARD_S before t (stable slots per id)."""
-    times = run.track_times
-    lo, hi = bisect.bisect_left(times, t - belief.HEARD_S), bisect.bisect_right(times, t)
+    lo = bisect.bisect_left(run.tracks, t - belief.HEARD_S, key=_t)
+    hi = bisect.bisect_right(run.tracks, t, key=_t)
     told = {}
     for ts, m in run.tracks[lo:hi]:
         told[int(m.id)] = (ts, m)

@@ -343,7 +343,8 @@ static void candidate(avoid_work_t *w, const avoid_cfg_t *c, uint8_t i, int8_t s
      * the zone's boundary) must be in the work volume: beside a wall, a tangent that leads
      * between the obstacle and the wall has no room there (Figs. 32-33: S1 and S2 stand
      * 0.27-0.33 m from the y_max side of the volume, their zones 0.5 m; the robot took the
-     * gap, nearer its course, and touched them: contacts 33 -> 15 over seeds 1-32) */
+     * gap, nearer its course, and touched them: contacts 33 -> 15 over seeds 1-32 on the
+     * native build; on the AVR image, seeds 1-16, 18 -> 19: docs/avoidance.md) */
     float rx = vx - gi->ox, ry = vy - gi->oy;
     float v2 = rx * rx + ry * ry;
     if (wt > 0.0f && v2 > 1e-6f) {

@@ -32,11 +32,11 @@
  * (noise in the obstacle's velocity cannot flip it) until it ends, unless it is blocked
  * while the other is free for AVOID_FLIP_N updates in a row.
  * Several obstacles: every boundary heading of every obstacle in conflict is a candidate,
- * tested against all obstacles (the union of the cones) and against the work volume ahead
+ * tested against all obstacles (the union of the cones), against the work volume ahead,
  * and where it passes its obstacle (the closest approach, on the zone's boundary: beside a
  * wall the tangent between the obstacle and the wall has no room when that point lies
- * outside the volume); the free one nearest the desired heading wins, or, when none is free, the one whose worst
- * time to a zone is the longest (the least bad).
+ * outside the volume); the free one nearest the desired heading wins, or, when none is
+ * free, the one whose worst time to a zone is the longest (the least bad).
  * End (eq 9): the desired velocity is out of every (inflated) cone, or the obstacle recedes,
  * for AVOID_HOLD_S seconds: the guidance's line of sight takes over again (the planned track
  * to the target). The inflated cone is used for the end too: ending on the nominal cone
