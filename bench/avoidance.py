@@ -4,6 +4,7 @@ the paper's scenarios (Figs. 30-33) with the camera rendered, beside the paper's
 
     python -m bench.avoidance --out build/bench/avoidance [--trials 12] [--sigmas 0.02]
         [--speeds 0.10] [--methods "timing k=1.5,immediate,none"] [--workers 2] [--no-paper]
+        [--geometries head_on,static,...]
 
 Writes per geometry a campaign folder (trials.csv, summary.csv, paired.csv, report.md), then
 combined.json / combined.md (collision rate per method with its Wilson interval, over the
@@ -32,7 +33,7 @@ def geometries() -> list[str]:
     return sorted(p.name[:-len(".campaign.toml")] for p in CAMPAIGNS.glob("*.campaign.toml"))
 
 
-def run_campaigns(out: Path, trials: int, sigmas, speeds, methods, workers: int) -> dict:
+def run_campaigns(out: Path, trials: int, sigmas, speeds, methods, workers: int, only=None) -> dict:
     from bench.campaign import subset_campaign
     from hil.campaign.combine import combine
     from hil.campaign.runner import connect, run_campaign
@@ -42,7 +43,7 @@ def run_campaigns(out: Path, trials: int, sigmas, speeds, methods, workers: int)
     dirs = {}
     t0 = time.perf_counter()
     try:
-        for g in geometries():
+        for g in only or geometries():
             p = out / f"{g}.campaign.toml"
             p.write_text(subset_campaign(g, trials, sigmas, speeds, methods))
             d = out / g
@@ -53,10 +54,11 @@ def run_campaigns(out: Path, trials: int, sigmas, speeds, methods, workers: int)
         client.close()
         cluster.close()
     seen = [d for g, d in dirs.items() if g not in BLIND]
+    blind = [d for g, d in dirs.items() if g in BLIND]
     res = {"trials_per_cell": trials, "sigmas": list(sigmas), "speeds": list(speeds), "methods": list(methods),
            "workers": workers, "wall_s": round(time.perf_counter() - t0, 1),
-           "seen": combine(seen), "all": combine(list(dirs.values())),
-           "blind": combine([d for g, d in dirs.items() if g in BLIND]),
+           "seen": combine(seen) if seen else None, "all": combine(list(dirs.values())),
+           "blind": combine(blind) if blind else None,
            "per_geometry": {g: combine([d]) for g, d in dirs.items()}}
     return res
 
@@ -91,7 +93,8 @@ def markdown(camp: dict | None, paper: dict | None) -> str:
         from hil.campaign.combine import _md
         for part, what in (("seen", "geometries the camera sees coming"), ("blind", f"blind geometries {BLIND}"),
                            ("all", "all geometries")):
-            lines += [f"## {what}", "", _md(camp[part]).split("\n", 2)[2]]
+            if camp[part] is not None:
+                lines += [f"## {what}", "", _md(camp[part]).split("\n", 2)[2]]
         lines += ["## Per geometry", "", "| geometry | method | trials | collided | before the mission was complete |",
                   "|---|---|---|---|---|"]
         for g, c in camp["per_geometry"].items():
@@ -121,14 +124,19 @@ def main(argv=None) -> int:
     ap.add_argument("--speeds", default="0.10")
     ap.add_argument("--methods", default="timing k=2.5,immediate,none")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--geometries", default="", help="comma-separated subset of the geometries (default: all)")
     ap.add_argument("--no-paper", action="store_true")
     ap.add_argument("--no-campaign", action="store_true")
     a = ap.parse_args(argv)
+    only = [g for g in a.geometries.split(",") if g]
+    unknown = sorted(set(only) - set(geometries()))
+    if unknown:
+        ap.error(f"unknown geometries {unknown}; known: {geometries()}")
     a.out.mkdir(parents=True, exist_ok=True)
     camp = paper = None
     if not a.no_campaign:
         camp = run_campaigns(a.out / "campaigns", a.trials, a.sigmas.split(","), a.speeds.split(","),
-                             a.methods.split(","), a.workers)
+                             a.methods.split(","), a.workers, only)
         (a.out / "combined.json").write_text(json.dumps(camp, indent=2) + "\n")
     if not a.no_paper:
         paper = run_paper(a.out / "paper")

@@ -345,3 +345,15 @@ def test_combine_pools_methods_and_pairs_over_campaigns(tmp_path):
     assert p["extra_path_m"]["n"] == 6 and p["extra_path_m"]["p"] == pytest.approx(0.03125)
     assert p["extra_path_m"]["rel_reduction"] == pytest.approx(1 - 3.5 / 5.25)
     assert p["extra_time_s"]["rel_reduction"] == pytest.approx(0.5)
+
+
+def test_bench_avoidance_refuses_an_unknown_geometry(tmp_path, capsys):
+    """`python -m bench.avoidance --geometries` runs a subset; a name that is no geometry of
+    hil/scenarios/campaigns stops it before any cluster starts or file is written."""
+    from bench import avoidance
+    with pytest.raises(SystemExit) as e:
+        avoidance.main(["--geometries", "head_on,nope", "--no-paper", "--out", str(tmp_path / "o")])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "unknown geometries ['nope']" in err and "head_on" in err
+    assert not (tmp_path / "o").exists()
