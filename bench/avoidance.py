@@ -128,10 +128,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-paper", action="store_true")
     ap.add_argument("--no-campaign", action="store_true")
     a = ap.parse_args(argv)
-    only = [g for g in a.geometries.split(",") if g]
-    unknown = sorted(set(only) - set(geometries()))
+    only, known = [g for g in a.geometries.split(",") if g], geometries()
+    unknown = sorted(set(only) - set(known))
     if unknown:
-        ap.error(f"unknown geometries {unknown}; known: {geometries()}")
+        ap.error(f"unknown geometries {unknown}; known: {known}")
     a.out.mkdir(parents=True, exist_ok=True)
     camp = paper = None
     if not a.no_campaign:
