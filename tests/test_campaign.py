@@ -345,6 +345,11 @@ def test_combine_pools_methods_and_pairs_over_campaigns(tmp_path):
     assert p["extra_path_m"]["n"] == 6 and p["extra_path_m"]["p"] == pytest.approx(0.03125)
     assert p["extra_path_m"]["rel_reduction"] == pytest.approx(1 - 3.5 / 5.25)
     assert p["extra_time_s"]["rel_reduction"] == pytest.approx(0.5)
+    # a method alone (b: `none`) has no pair: the report says so instead of an empty table
+    from hil.campaign.combine import _md
+    text = _md(combine([tmp_path / "b"]))
+    assert "| none | 4 | 4 | 1 |" in text and "relative reduction" not in text and "no paired test" in text
+    assert "relative reduction" in _md(res)
 
 
 def test_bench_avoidance_refuses_an_unknown_geometry(tmp_path, capsys):

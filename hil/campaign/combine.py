@@ -96,6 +96,8 @@ def _md(res) -> str:
         L.append(f"| {m['method']} | {m['n']} | {m['collided']} | {f(m['rate'])} | {f(m['ci_low'])} .. "
                  f"{f(m['ci_high'])} | {m['collided_in_mission']} | {f(m['in_mission_ci_low'])} .. "
                  f"{f(m['in_mission_ci_high'])} | {m['errors']} |")
+    if not res["paired"]:
+        return "\n".join(L + ["", "No timing and immediate pair over the same seeds here: no paired test."]) + "\n"
     L += ["", "| timing | immediate | metric | pairs | mean timing | mean immediate | relative reduction | p | note |",
           "|---|---|---|---|---|---|---|---|---|"]
     for p in res["paired"]:
