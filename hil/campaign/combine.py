@@ -20,6 +20,7 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+from .report import NO_PAIR
 from .stats import paired_test, wilson
 from .trial import collided_in_mission
 
@@ -96,9 +97,11 @@ def _md(res) -> str:
         L.append(f"| {m['method']} | {m['n']} | {m['collided']} | {f(m['rate'])} | {f(m['ci_low'])} .. "
                  f"{f(m['ci_high'])} | {m['collided_in_mission']} | {f(m['in_mission_ci_low'])} .. "
                  f"{f(m['in_mission_ci_high'])} | {m['errors']} |")
+    L.append("")
     if not res["paired"]:
-        return "\n".join(L + ["", "No timing and immediate pair over the same seeds here: no paired test."]) + "\n"
-    L += ["", "| timing | immediate | metric | pairs | mean timing | mean immediate | relative reduction | p | note |",
+        L.append(NO_PAIR)
+        return "\n".join(L) + "\n"
+    L += ["| timing | immediate | metric | pairs | mean timing | mean immediate | relative reduction | p | note |",
           "|---|---|---|---|---|---|---|---|---|"]
     for p in res["paired"]:
         L.append(f"| {p['timing']} | {p['immediate']} | {p['metric']} | {p['n']} | {f(p['mean_a'])} | "

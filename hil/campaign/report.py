@@ -23,6 +23,8 @@ from .spec import Campaign
 from .stats import paired_test, percentiles, wilson
 from .trial import collided_in_mission
 
+NO_PAIR = "(no method axis with both timing and immediate: no paired test)"
+
 __all__ = ["write_report", "cell_summary", "paired_rows", "SUMMARY_COLUMNS", "PAIRED_COLUMNS"]
 
 RESULTS = ("complete", "collision", "timeout", "fault", "error")
@@ -281,7 +283,7 @@ def write_report(camp: Campaign, rows: list[dict], baseline_rows: list[dict], ou
                      f"{_fmt(p['mean_timing'])} | {_fmt(p['mean_immediate'])} | {_fmt(p['rel_reduction'])} | "
                      f"{_fmt(p['median_diff'])} | {_fmt(p['p'])} | {p['note']} |")
     else:
-        L.append("(no method axis with both timing and immediate)")
+        L.append(NO_PAIR)
     L += ["", "## Per cell", "", "| cell | " + " | ".join(camp.columns) + " | trials | errors | collision rate | "
           "Wilson 95 % | clearance p5 / p50 / p95 (m) | extra path (m) | extra time (s) |",
           "|---" * (len(camp.columns) + 8) + "|"]
