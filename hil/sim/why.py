@@ -213,7 +213,7 @@ class Entry:
     radius: float
     sigma_pos: float
     sigma_vel: float
-    age_s: float
+    age_s: float      # since its last report (moved on for at most 10 s of it)
     dynamic: bool
     reports: int
 
@@ -307,8 +307,9 @@ def _table(run: Run, ffi, tab, slots: dict, t: float, now_ms: int) -> list[Entry
             tc = run.camera_counts.get(tid, [])
             n = min(255, bisect.bisect_right(tc, t))
         o.n = n
-        age = min(max(0.0, (now_ms - m.time_boot_ms) * 1e-3), 10.0)
-        out.append(Entry(slot=i, id=tid, x=m.x + m.vx * age, y=m.y + m.vy * age, z=m.z, vx=m.vx, vy=m.vy,
+        age = max(0.0, (now_ms - m.time_boot_ms) * 1e-3)
+        ea = min(age, 10.0)                  # avoid.c moves an entry on for AVOID_EXTRAP_S at most
+        out.append(Entry(slot=i, id=tid, x=m.x + m.vx * ea, y=m.y + m.vy * ea, z=m.z, vx=m.vx, vy=m.vy,
                          radius=m.radius, sigma_pos=m.sigma_pos, sigma_vel=m.sigma_vel, age_s=age,
                          dynamic=bool(m.flags & 1), reports=n))
     return out
@@ -470,7 +471,7 @@ def explain(run: Run, steps: list[Step], window_s: float) -> str:
         dist = math.hypot(e.x - x, e.y - y)
         w(f"  id {e.id:3d}: at ({e.x:.2f}, {e.y:.2f}) m, {dist:.2f} m away, v ({e.vx:+.3f}, {e.vy:+.3f}) m/s "
           f"(sigma {e.sigma_vel:.3f}), {'dynamic' if e.dynamic else 'static'}, r {e.radius:.2f} m, "
-          f"age {e.age_s:.1f} s, {e.reports if e.reports < 255 else '255+'} reports\n")
+          f"last report {e.age_s:.1f} s ago, {e.reports if e.reports < 255 else '255+'} reports\n")
         if in_way:
             w(f"          zone radius {r:.2f} m (R_B + R_O + R_T + sigma), velocity inflation {rv:.3f} m/s; "
               f"{'IN CONFLICT' if conf else 'no conflict'}{' (the primary)' if conf and e.slot == s.prim else ''}\n")
