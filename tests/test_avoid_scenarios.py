@@ -121,10 +121,11 @@ def test_why_replays_the_robots_own_decisions(runs, name):
     assert f"obstacle {start[2]}, side" in r.stdout and "IN CONFLICT (the primary)" in r.stdout
     # the entry's age is the time since its last report (the frame's time in its SUR_TRACK),
     # not how far avoid.c moves it on (capped at 10 s)
-    told = [m for ts, m in run.tracks if ts <= float(f"{t:.2f}") and int(m.id) == start[2]]
+    t_cli = float(f"{t:.2f}")
+    told = [m for ts, m in run.tracks if ts <= t_cli and int(m.id) == start[2]]
     line = next(ln for ln in r.stdout.splitlines() if ln.strip().startswith(f"id {start[2]:3d}:"))
     shown = float(line.split("last report ")[1].split(" s ago")[0])
-    assert shown == pytest.approx(float(f"{t:.2f}") - told[-1].time_boot_ms / 1000, abs=0.051)
+    assert shown == pytest.approx(t_cli - told[-1].time_boot_ms / 1000, abs=0.051)
     assert "truth: nearest obstacle 0" in r.stdout
     png = out / f"why_{float(f'{t:.2f}'):g}.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000

@@ -213,7 +213,7 @@ class Entry:
     radius: float
     sigma_pos: float
     sigma_vel: float
-    age_s: float      # since its last report (moved on for at most 10 s of it)
+    age_s: float      # since its last report (moved on for at most AVOID_EXTRAP_S of it)
     dynamic: bool
     reports: int
 
@@ -273,7 +273,7 @@ def _mission_at(run: Run, t: float) -> tuple[int, bool]:
     return seq, not any(s == seq and since - 0.5 <= tr <= t for tr, s in run.reached)
 
 
-def _table(run: Run, ffi, tab, slots: dict, t: float, now_ms: int) -> list[Entry]:
+def _table(run: Run, ffi, tab, slots: dict, t: float, now_ms: int, extrap_s: float) -> list[Entry]:
     """Fill the cffi table with the entries told within HEARD_S before t (stable slots per id)."""
     lo = bisect.bisect_left(run.tracks, t - belief.HEARD_S, key=_t)
     hi = bisect.bisect_right(run.tracks, t, key=_t)
@@ -308,7 +308,7 @@ def _table(run: Run, ffi, tab, slots: dict, t: float, now_ms: int) -> list[Entry
             n = min(255, bisect.bisect_right(tc, t))
         o.n = n
         age = max(0.0, (now_ms - m.time_boot_ms) * 1e-3)
-        ea = min(age, 10.0)                  # avoid.c moves an entry on for AVOID_EXTRAP_S at most
+        ea = min(age, extrap_s)              # avoid.c moves an entry on for AVOID_EXTRAP_S at most
         out.append(Entry(slot=i, id=tid, x=m.x + m.vx * ea, y=m.y + m.vy * ea, z=m.z, vx=m.vx, vy=m.vy,
                          radius=m.radius, sigma_pos=m.sigma_pos, sigma_vel=m.sigma_vel, age_s=age,
                          dynamic=bool(m.flags & 1), reports=n))
@@ -347,7 +347,7 @@ def replay(run: Run, t: float, window_s: float = 10.0) -> list[Step]:
         yaw, rate = _interp(run.att, s)
         yaw = math.remainder(yaw, 2 * math.pi)
         now_ms = int(round((s - run.clock_s) * 1000.0))
-        entries = _table(run, ffi, tab, slots, s, now_ms)
+        entries = _table(run, ffi, tab, slots, s, now_ms, k["AVOID_EXTRAP_S"])
         des = (0.0, 0.0, yaw, 0.0)
         cur = _last(run.current, s)
         if was_active and (cur is None or cur[2] != MISSION_STATE_ACTIVE):
