@@ -122,7 +122,9 @@ typedef struct {
 
 typedef struct {
     float m_eff_kg, k_lin, k_quad, tau_thrust_s, yaw0_w_rad, dr_err, dr_err0, depth_ofs_m, z_sigma_m;
-    float inv_m_eff, lag_gain;
+    float inv_m_eff;
+    int16_t lag_q16, srv_k_q16, srv_step;
+    float ft_n_lsb, fz_n_lsb;
 } nav_cfg_t;
 typedef struct {
     float roll, pitch, yaw;
@@ -132,6 +134,7 @@ typedef struct {
     float vx, vy, vz;
     float path_m;
     float sigma_h_m, sigma_z_m;
+    int16_t unit_tq[4], unit_x[4];
     float wall_c[2];
     uint8_t wall, wall_out;
     bool have_att, have_depth, have_acc;
@@ -142,6 +145,8 @@ void nav_reset_origin(nav_t *n, const nav_cfg_t *c);
 void nav_attitude(nav_t *n, const nav_cfg_t *c, const float euler_rad[3], const float rate_rps[3]);
 void nav_accel(nav_t *n, const float acc_b[3]);
 void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float fz[4], const float b[3][8], float dt_s);
+void nav_actuators(nav_t *n, const nav_cfg_t *c, const uint16_t servo_us[4], const uint16_t motor_us[4], float ft[4],
+                   float fz[4]);
 void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *n, uint32_t now_ms);
 """
 

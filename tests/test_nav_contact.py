@@ -25,7 +25,7 @@ K_WALL, C_WALL = 2000.0, 300.0   # the pool model's contact spring-damper
 def _cfg():
     c = ffi.new("nav_cfg_t *")
     c.m_eff_kg, c.k_lin, c.k_quad, c.tau_thrust_s = M, K_LIN, K_QUAD, 0.0
-    c.inv_m_eff, c.lag_gain = 1.0 / M, 1.0
+    c.inv_m_eff = 1.0 / M
     c.dr_err, c.dr_err0 = 0.015, 0.02
     return c
 

@@ -41,7 +41,14 @@ void ctl_configure(ctl_t *c, const params_t *p)
     c->nav_cfg.z_sigma_m = 0.005f;
     const float dt = 1.0f / (float)CTL_TICK_HZ;
     c->nav_cfg.inv_m_eff = 1.0f / c->nav_cfg.m_eff_kg;
-    c->nav_cfg.lag_gain = c->nav_cfg.tau_thrust_s > 0.0f ? dt / (c->nav_cfg.tau_thrust_s + dt) : 1.0f;
+    /* the motor's lag over a step: 1 - exp(-dt / tau) to second order (0.1250 for 0.1248 at
+     * 0.15 s); a lag under two steps is none */
+    float lag = dt / (c->nav_cfg.tau_thrust_s + 0.5f * dt);
+    c->nav_cfg.lag_q16 = lag < 0.49f ? (int16_t)(lag * 65536.0f) : 0;
+    c->nav_cfg.srv_k_q16 = (int16_t)(dt * (65536.0f / NAV_SERVO_TAU_S) + 0.5f);
+    c->nav_cfg.srv_step = (int16_t)(dt * (NAV_SERVO_RPS * 32000.0f / 3.14159265f) + 0.5f);
+    c->nav_cfg.ft_n_lsb = tmax * (1.0f / (32000.0f * 4096.0f));
+    c->nav_cfg.fz_n_lsb = tmax * (1.0f / (32000.0f * 16384.0f));
     c->guide_cfg = (guide_cfg_t){.cruise_mps = par(p, PARAM_CRUISE_SPD), .slow_r_m = par(p, PARAM_GUIDE_SLOW_R),
                                  .v_min_mps = par(p, PARAM_GUIDE_V_MIN), .rot_rate_rps = par(p, PARAM_GUIDE_ROT),
                                  .turn_err_rad = par(p, PARAM_GUIDE_TURN), .acc_min = par(p, PARAM_GUIDE_ACC_MIN)};
@@ -267,7 +274,9 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
         mix_neutral(&c->mix, c->pulse_us);
     }
     hal_pwm_write(c->pulse_us);
-    nav_propagate(&c->nav, &c->nav_cfg, c->mix.unit_ft, c->mix.unit_fz, (const float(*)[8])c->mix.b, dt_s);
+    float ft[4], fz[4];
+    nav_actuators(&c->nav, &c->nav_cfg, &c->pulse_us[HAL_PWM_SERVO0], &c->pulse_us[HAL_PWM_MOTOR0], ft, fz);
+    nav_propagate(&c->nav, &c->nav_cfg, ft, fz, (const float(*)[8])c->mix.b, dt_s);
     c->last_tick_ms = now_ms;
     return ev;
 }

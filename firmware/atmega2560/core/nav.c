@@ -8,7 +8,7 @@
 
 void nav_init(nav_t *n)
 {
-    memset(n, 0, sizeof *n);
+    memset(n, 0, sizeof *n); /* the nozzles vertical (the mixer's neutral), no thrust */
 }
 
 void nav_reset_origin(nav_t *n, const nav_cfg_t *c)
@@ -16,7 +16,6 @@ void nav_reset_origin(nav_t *n, const nav_cfg_t *c)
     n->x = n->y = 0.0f;
     n->u = n->v = 0.0f;
     n->fx_n = n->fy_n = 0.0f;
-    n->f_body[0] = n->f_body[1] = n->f_body[2] = 0.0f;
     n->path_m = 0.0f;
     n->yaw_imu_ref = n->yaw - c->yaw0_w_rad + n->yaw_imu_ref; /* the IMU's yaw now */
     n->yaw = c->yaw0_w_rad;
@@ -61,6 +60,50 @@ void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s)
     n->have_depth = true;
 }
 
+/* a * b / 65536: the high word of avr-libc's 16 x 16 -> 32 multiply, no shift loop */
+static F_NOINLINE int16_t q16(int16_t a, int16_t b)
+{
+    return (int16_t)(((int32_t)a * b) >> 16);
+}
+
+static F_NOINLINE uint16_t uq16(uint16_t a, uint16_t b)
+{
+    return (uint16_t)(((uint32_t)a * b) >> 16);
+}
+
+void nav_actuators(nav_t *n, const nav_cfg_t *c, const uint16_t servo_us[4], const uint16_t motor_us[4], float ft[4],
+                   float fz[4])
+{
+    for (uint8_t i = 0; i < 4u; i++) {
+        /* Integers (floats cost ~10,000 cycles a step for the four units). The servo: its
+         * angle from the vertical in 1/32 us of pulse (16,000 is pi/2), the lag dt/tau in
+         * Q16 (dt < tau / 2: never past the command), at most srv_step a step. */
+        int16_t x = n->unit_x[i];
+        int16_t d = q16((int16_t)(((int16_t)servo_us[i] - 1500) * 32 - x), c->srv_k_q16);
+        d = d > c->srv_step ? c->srv_step : (d < -c->srv_step ? (int16_t)-c->srv_step : d);
+        n->unit_x[i] = x = (int16_t)(x + d);
+        /* the motor: its pulse above 1000 us in 1/32 us, lagged by NAV_TAU_T */
+        int16_t tc = (int16_t)(((int16_t)motor_us[i] - 1000) * 32);
+        tc = tc < 0 ? 0 : tc;
+        int16_t t = n->unit_tq[i];
+        t = c->lag_q16 > 0 ? (int16_t)(t + q16((int16_t)(tc - t), c->lag_q16)) : tc;
+        n->unit_tq[i] = t;
+        /* sin and cos of pi/2 u, u = |x| / 16,000 (w = u in Q14, at most 16,383; u2 = u^2
+         * in Q12, so that u2 * 16 fits 16 bits): minimax polynomials within 7e-5 and 7.4e-4;
+         * the nozzle's cos a = -sin(pi/2 u) with x's sign, in Q12, sin a = cos(pi/2 u) in Q14 */
+        int16_t ax = x < 0 ? (int16_t)-x : x;
+        int16_t w = (int16_t)(ax + q16(ax, 1572));
+        int16_t u2 = q16(w, w);
+        int16_t p = (int16_t)(10520 - q16(u2, 18838));
+        p = (int16_t)(25728 - q16((int16_t)(u2 * 8), (int16_t)(p * 2)));
+        int16_t sn = q16(w, p);
+        uint16_t qc = (uint16_t)(20076 - q16((int16_t)(u2 * 2), 29630));
+        uint16_t cs = (uint16_t)(16384u - uq16((uint16_t)(u2 * 16), qc));
+        ft[i] = (float)((int32_t)t * (x < 0 ? sn : (int16_t)-sn)) * c->ft_n_lsb;
+        fz[i] = (float)((int32_t)t * cs) * c->fz_n_lsb;
+    }
+}
+
 float nav_drag_n(const nav_cfg_t *c, float u)
 {
     return c->k_lin * u + c->k_quad * u * f_abs(u);
@@ -71,21 +114,13 @@ void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float 
     if (!(dt_s > 0.0f) || !(c->m_eff_kg > 0.0f)) {
         return;
     }
-    float lag = c->lag_gain;
     /* The units' structure (mix.h): Fx, Fy come from the tangential parts, Fz from the
      * vertical ones only. */
-    float cmd[3] = {0.0f, 0.0f, 0.0f};
+    float f[3] = {0.0f, 0.0f, 0.0f};
     for (uint8_t i = 0; i < 4u; i++) {
-        cmd[0] += b[0][2u * i] * ft[i];
-        cmd[1] += b[1][2u * i] * ft[i];
-        cmd[2] += b[2][2u * i + 1u] * fz[i];
-    }
-    float f[3];
-    for (uint8_t k = 0; k < 3u; k++) {
-        if (f_isfinite(cmd[k])) {
-            n->f_body[k] += lag * (cmd[k] - n->f_body[k]);
-        }
-        f[k] = n->f_body[k];
+        f[0] += b[0][2u * i] * ft[i];
+        f[1] += b[1][2u * i] * ft[i];
+        f[2] += b[2][2u * i + 1u] * fz[i];
     }
     /* Body force to the heading frame, small angles: cos ~ 1 - x^2/2, sin ~ x. */
     float th = n->pitch, ph = n->roll;

@@ -8,7 +8,10 @@
  * NAV_YAW0; the IMU's yaw zero is its power-on heading). Depth of the centre: the sensor's
  * depth plus DEPTH_OFS (the sensor sits that far above the centre).
  * Speed: surge u from m_eff du/dt = F_x - (k_l u + k_q u|u|) with the body force F_x the
- * mixer commands, lagged by NAV_TAU_T (the motors' and nozzles' response), and the drag
+ * jets give: each unit's thrust and nozzle angle follow what the mixer commands through the
+ * motor's lag NAV_TAU_T and the servo's rate-limited lag (nav_actuators: a nozzle that swings
+ * through the vertical to reverse its tangential force takes up to half a second, and a
+ * lag on the commanded force alone made the estimate 20 % slow in fast turns), and the drag
  * coefficients as parameters (the same law the guidance inverts), the quadratic part on the
  * speed through the water (a sphere's drag opposes the velocity); sway likewise; the turn
  * rate couples them (u' += r v, v' -= r u: the momentum stays in the water's frame). Position: x, y integrate the body velocity rotated by yaw. The water's
@@ -46,7 +49,11 @@ typedef struct {
     float depth_ofs_m;  /* DEPTH_OFS */
     float z_sigma_m;
     float inv_m_eff;      /* 1 / m_eff_kg, kept by the owner of the config (no divides per step) */
-    float lag_gain;       /* dt / (tau_thrust + dt) for the step's dt */
+    /* kept by the owner too, for its step dt: */
+    int16_t lag_q16;      /* the motor's lag over a step, dt / (tau_thrust + dt / 2) in Q16 (0: none) */
+    int16_t srv_k_q16;    /* the servo's lag over a step, dt / NAV_SERVO_TAU_S in Q16 (< 0.5) ... */
+    int16_t srv_step;     /* ... at most this many 1/32 us a step (NAV_SERVO_RPS) */
+    float ft_n_lsb, fz_n_lsb; /* N per unit of nav_actuators' thrust x sin, thrust x cos products */
 } nav_cfg_t;
 
 typedef struct {
@@ -60,7 +67,8 @@ typedef struct {
     float yaw_imu_ref;        /* IMU yaw at the last position reset */
     float z_last;             /* for vz */
     float fx_n, fy_n;         /* the body force the speed model is driven by (heading frame) */
-    float f_body[3];          /* the jets' body force as it really is (the command, lagged) */
+    int16_t unit_tq[4];       /* each unit's thrust as it really is: 1/32 us of motor pulse ... */
+    int16_t unit_x[4];        /* ... and its nozzle: 1/32 us of servo pulse from the vertical */
     float acc_b[2];           /* the accelerometer's body x, y specific force, m/s^2 */
     float wall_c[2];          /* the walls met last along x and y: at wall_c[axis] ... */
     uint8_t wall;             /* ... while bit axis is set, ... */
@@ -71,6 +79,8 @@ typedef struct {
 #define NAV_G 9.80665f         /* m/s^2 */
 #define NAV_CONTACT_A 0.4f      /* m/s^2: |ex| + |ey| (measured less modelled) above this is a contact */
 #define NAV_CONTACT_OFF_M 0.05f /* a contact holds until the estimate is this far clear of its plane */
+#define NAV_SERVO_TAU_S 0.05f   /* the nozzle servo: a first-order lag ... */
+#define NAV_SERVO_RPS 6.0f      /* ... at most this fast (rad/s) */
 
 void nav_init(nav_t *n);
 
@@ -86,12 +96,20 @@ void nav_accel(nav_t *n, const float acc_b[3]);
 /* New sensor depth, m. */
 void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s);
 
-/* Dead reckoning over dt from the jets' commanded forces (tangential ft, downward fz, per
- * unit): their body force through b (the mixer's effectiveness rows Fx, Fy, Fz), lagged by
- * NAV_TAU_T (motors and nozzles), its horizontal parts along and across the heading with
+/* Dead reckoning over dt from the jets' forces (tangential ft, downward fz, per unit, as
+ * nav_actuators gives them: finite by construction, not checked again): their body force through b (the mixer's effectiveness rows Fx,
+ * Fy, Fz), its horizontal parts along and across the heading with
  * the roll and pitch (small angles: a tilted robot's vertical thrust pushes it forward or
  * sideways too). No trigonometry but the heading's. */
 void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float fz[4], const float b[3][8], float dt_s);
+
+/* The units' force as it really is, from the pulses the mixer writes: the motor's thrust
+ * follows its pulse (1000-2000 us over 0-T_max) with NAV_TAU_T, the nozzle its servo's pulse
+ * (1000-2000 us over [0, pi]) with the servo's lag NAV_SERVO_TAU_S at most NAV_SERVO_RPS
+ * (DESIGN.md's servo). Writes each unit's tangential and vertical force, ft[i] and fz[i],
+ * for nav_propagate, one step on. Integer arithmetic but the last two products. */
+void nav_actuators(nav_t *n, const nav_cfg_t *c, const uint16_t servo_us[4], const uint16_t motor_us[4], float ft[4],
+                   float fz[4]);
 
 /* The surge force that holds speed u against the drag law (the guidance's feedforward). */
 float nav_drag_n(const nav_cfg_t *c, float u);
