@@ -328,7 +328,8 @@ def test_an_old_entry_swells_at_most_by_the_cap_and_one_outside_the_pool_is_no_o
     assert (a.state, a.active, a.t_zone) == (0, False, math.inf)
     put_obstacle(tab, 0, 2.83 + 0.50, 1.5, 0.3, 0.0, 0.0, t_ms=15000, flags=0)  # 0.5 m: in the pool
     u.lib.avoid_init(a)
-    u.lib.avoid_update(a, c, tab, r, 2.5, 1.5, 0.3, 0.3, 15000, 0.08)
+    # (a target at the volume's edge: the zone, 2.84 m on, is met before the robot is there)
+    u.lib.avoid_update(a, c, tab, r, 2.83, 1.5, 0.3, 0.3, 15000, 0.08)
     assert a.active and a.t_zone < 20.0
 
 
@@ -466,3 +467,47 @@ def test_a_tangent_whose_passage_is_beyond_the_wall_is_not_free(u):
     u.lib.avoid_init(a)
     u.lib.avoid_update(a, c, tab, r, 2.5, 1.5, 0.3, 0.3, 0, 0.08)
     assert a.state == 2 and a.yaw_cmd > 0.2
+
+
+def test_a_zone_beyond_the_target_is_no_conflict_of_the_leg(u):
+    """A conflict that would begin after the robot reached its target (time at the desired
+    speed, plus AVOID_GOAL_SLACK_S = 2 s) is not one: a static obstacle on the course 1 m
+    beyond the target starts nothing, the same obstacle before the target does."""
+    ffi = u.ffi
+    c = cfg(u, mode=2)
+    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.3, "des_x": 1, "des_y": 0, "des_yaw": 0, "des_speed": 0.15})
+    tab = ffi.new("obst_table_t *")
+    for ox, conflict in ((2.0 + 1.0 + 0.495, False), (1.5, True)):   # the zone's edge 1 m beyond / before
+        u.lib.obst_init(tab)
+        put_obstacle(tab, 0, ox, 0.0, 0.3, 0.0, 0.0, flags=0)
+        a = ffi.new("avoid_t *")
+        u.lib.avoid_init(a)
+        u.lib.avoid_update(a, c, tab, r, 2.0, 0.0, 0.3, 0.3, 1000, 0.08)
+        assert bool(a.active) == conflict, ox
+        assert (a.t_zone < 20.0) == conflict
+
+
+def test_a_zone_beyond_the_target_leaves_the_side_towards_it_free(u):
+    """Figs. 32-33, main with the jets' model, seed 8 at 50 s (`sur-sim why`): the robot south
+    of S1 on its way to target G (1.25, 1.5) 0.5 m off, S1 in conflict; the side left of S1,
+    towards G, met S2's entry 1.3 m on, beyond G, and was 'blocked', so the robot turned
+    147 degrees away, and came back, for 150 s. With the target's horizon the left side is
+    free and taken; with the target beyond S2 it is blocked again and the robot turns away."""
+    ffi = u.ffi
+    c = cfg(u, mode=2)
+    c.x_min, c.x_max, c.y_min, c.y_max = -0.23, 2.83, -0.23, 1.83
+    des = math.radians(56.0)
+    r = ffi.new("avoid_robot_t *", {"x": 0.97, "y": 1.09, "z": 0.31, "yaw": math.radians(173.0),
+                                     "des_x": math.cos(des), "des_y": math.sin(des), "des_yaw": des,
+                                     "des_speed": 0.15})
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    put_obstacle(tab, 0, 0.65, 1.61, 0.3, 0.0, 0.0, sv=0.03, t_ms=48900, oid=40, flags=0)    # S1's entry
+    put_obstacle(tab, 1, 2.48, 1.86, 0.3, 0.0, 0.0, r=0.10, hh=0.5, sv=0.037, t_ms=43600, oid=39, flags=0)  # S2's
+    for target, toward in (((1.25, 1.5), True), ((2.6, 2.4), False)):
+        a = ffi.new("avoid_t *")
+        u.lib.avoid_init(a)
+        u.lib.avoid_update(a, c, tab, r, target[0], target[1], 0.3, 0.3, 50000, 0.08)
+        assert a.active and a.obst_id == 40
+        off = abs(math.degrees(math.remainder(a.yaw_cmd - des, 2 * math.pi)))
+        assert (off < 45.0) == toward, (target, math.degrees(a.yaw_cmd))

@@ -120,10 +120,12 @@ float avoid_time_to_zone(float px, float py, float vx, float vy, float r)
 }
 
 /* The worst (shortest) time to a zone of velocity (vx, vy) over the obstacles in the way,
- * AVOID_HORIZON_S when none is in conflict within AVOID_FREE_S; -1 when it leaves the work
- * volume. */
-F_NOINLINE static float worst_time(const avoid_geo_t *g, const avoid_cfg_t *c, const avoid_robot_t *r, float vx, float vy)
+ * AVOID_HORIZON_S when none is in conflict within AVOID_FREE_S and before the target's time
+ * (w->goal_s); -1 when it leaves the work volume. */
+F_NOINLINE static float worst_time(const avoid_work_t *w, const avoid_cfg_t *c, float vx, float vy)
 {
+    const avoid_geo_t *g = w->g;
+    const avoid_robot_t *r = &w->r;
     float nx = r->x + vx * AVOID_LOOK_S, ny = r->y + vy * AVOID_LOOK_S;
     if ((nx < c->x_min && vx < 0.0f) || (nx > c->x_max && vx > 0.0f) || (ny < c->y_min && vy < 0.0f)
         || (ny > c->y_max && vy > 0.0f)) {
@@ -140,7 +142,7 @@ F_NOINLINE static float worst_time(const avoid_geo_t *g, const avoid_cfg_t *c, c
     }
     /* a conflict further off than AVOID_FREE_S is met when it comes: with the horizon alone
      * a cluttered pool left no side free (S1 7 s off made passing behind D1 "not free") */
-    return worst < AVOID_FREE_S ? worst : AVOID_HORIZON_S;
+    return worst < AVOID_FREE_S && worst < w->goal_s ? worst : AVOID_HORIZON_S;
 }
 
 void avoid_init(avoid_t *a)
@@ -186,6 +188,11 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
     }
     w->r = *r;
     w->dt_s = dt_s;
+    /* a conflict that would begin after the robot reached its target is no conflict of
+     * this leg (Figs. 32-33: S2's entry 1.3 m beyond target G, 0.5 m off, closed the side
+     * that led round S1 to G, and the robot fled the other way for minutes) */
+    float gx = tx - r->x, gy = ty - r->y, g2 = gx * gx + gy * gy;
+    w->goal_s = r->des_speed > 0.01f ? sqrtf(g2) / r->des_speed + AVOID_GOAL_SLACK_S : AVOID_HORIZON_S;
     avoid_geo_t *g = w->g;
     const float dvx = r->des_speed * r->des_x, dvy = r->des_speed * r->des_y; /* the desired velocity */
     int8_t prim = -1;
@@ -223,9 +230,9 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
          * 32-33 "occupied" a target 0.63 m from it and the demo skipped two) */
         if (!(o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
             float ex = tx - o->p[0], ey = ty - o->p[1], zo = AVOID_R_B_M + o->radius_m;
-            float rx = tx - r->x, ry = ty - r->y; /* checked from near: the camera sees it well */
+            /* checked from near (g2): the camera sees it well */
             if (ex * ex + ey * ey < zo * zo && f_abs(tz - o->p[2]) < gap - c->margin_m
-                && rx * rx + ry * ry < AVOID_SKIP_RANGE_M * AVOID_SKIP_RANGE_M) {
+                && g2 < AVOID_SKIP_RANGE_M * AVOID_SKIP_RANGE_M) {
                 occupied = true;
                 occ_id = o->id;
             }
@@ -251,7 +258,7 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
             near_r = o->radius_m;
         }
         float tzone = conflict_time(gi, dvx, dvy);
-        if (tzone < AVOID_HORIZON_S) {
+        if (tzone < AVOID_HORIZON_S && tzone < w->goal_s) {
             conflicts |= (uint8_t)(1u << i);
             if (tzone < prim_t) {
                 prim_t = tzone;
@@ -338,7 +345,7 @@ static void candidate(avoid_work_t *w, const avoid_cfg_t *c, uint8_t i, int8_t s
             w->trr = tt;
         }
     }
-    float wt = worst_time(w->g, c, &w->r, vx, vy);
+    float wt = worst_time(w, c, vx, vy);
     /* where the robot passes the obstacle (the closest approach of the relative motion, on
      * the zone's boundary) must be in the work volume: beside a wall, a tangent that leads
      * between the obstacle and the wall has no room there (Figs. 32-33: S1 and S2 stand

@@ -70,6 +70,8 @@
                                   * zone swallows the robot: an emergency metres away) */
 #define AVOID_HORIZON_S 20.0f    /* beyond this time to the zone an obstacle is safe */
 #define AVOID_FREE_S 10.0f       /* an escape velocity is free when no zone is nearer than this */
+#define AVOID_GOAL_SLACK_S 2.0f  /* ... or than the target's time plus this: a zone beyond the target
+                                  * is met on the next leg, if at all */
 #define AVOID_V_DIVE 0.10f       /* m/s, the rate of a depth change */
 #define AVOID_SKIP_S 1.0f        /* an occupied target is confirmed for this long */
 #define AVOID_SKIP_RANGE_M 1.2f  /* ... from within this distance of it */
@@ -120,6 +122,7 @@ typedef struct {
     avoid_geo_t g[OBST_MAX];
     avoid_robot_t r;
     float dt_s, prim_t, depth_des;
+    float goal_s;                /* the target's time at the desired speed, plus AVOID_GOAL_SLACK_S */
     float s_yaw[2], s_t[2], s_dev[2]; /* per side of the course: best candidate */
     float tl, trr;
     float prim_z, prim_hh;
