@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from hil.backends.native_build import FW
 from hil.core_units import load
+from hil.sim.why import firmware_constants
 from hil.world.robot import RobotModel, RobotState
 
 U = load()
@@ -21,7 +21,7 @@ ffi, lib = U.ffi, U.lib
 DT = 0.02                 # the firmware's step
 PLANT_DT = 0.002          # the pool model's (sim.step_s)
 TAU_T = 0.15              # NAV_TAU_T, the motor's lag (DESIGN.md)
-NAV_H = FW / "core" / "nav.h"
+NAV = firmware_constants("nav.h", "NAV_")   # the servo's figures are DESIGN.md's
 
 
 def _cfg(tmax=2.0):
@@ -29,19 +29,11 @@ def _cfg(tmax=2.0):
     c = ffi.new("nav_cfg_t *")
     c.tau_thrust_s = TAU_T
     c.lag_q16 = int(DT / (TAU_T + 0.5 * DT) * 65536)           # 1 - exp(-dt / tau), 2nd order
-    c.srv_k_q16 = int(DT / lib_const("NAV_SERVO_TAU_S") * 65536 + 0.5)
-    c.srv_step = int(DT * lib_const("NAV_SERVO_RPS") * 32000 / math.pi + 0.5)
+    c.srv_k_q16 = int(DT / NAV["NAV_SERVO_TAU_S"] * 65536 + 0.5)
+    c.srv_step = int(DT * NAV["NAV_SERVO_RPS"] * 32000 / math.pi + 0.5)
     c.ft_n_lsb = tmax / (32000 * 4096)
     c.fz_n_lsb = tmax / (32000 * 16384)
     return c
-
-
-def lib_const(name):
-    """A #define of nav.h, read from the header (the servo's figures are DESIGN.md's)."""
-    for line in NAV_H.read_text().splitlines():
-        if line.startswith(f"#define {name} "):
-            return float(line.split()[2].rstrip("f"))
-    raise KeyError(name)
 
 
 def _pulses(alpha, thrust):

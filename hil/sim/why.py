@@ -78,10 +78,12 @@ def firmware_defaults() -> dict[str, float]:
     return {m[1]: float(m[2]) for m in re.finditer(r'\[PARAM_\w+\]\s*=\s*\{"(\w+)",\s*([-+0-9.eE]+)f?', text)}
 
 
-def firmware_constants() -> dict[str, float]:
-    """avoid.h's float constants (AVOID_MARGIN_M, AVOID_HOLD_S, ...)."""
-    text = (_firmware_dir() / "core" / "avoid.h").read_text()
-    return {m[1]: float(m[2]) for m in re.finditer(r"#define\s+(AVOID_\w+)\s+([-+0-9.eE]+)[fu]?\b", text)}
+def firmware_constants(header: str = "avoid.h", prefix: str = "AVOID_") -> dict[str, float]:
+    """A core header's numeric constants of one prefix (by default avoid.h's AVOID_MARGIN_M,
+    AVOID_HOLD_S, ...)."""
+    text = (_firmware_dir() / "core" / header).read_text()
+    pat = r"#define\s+(" + re.escape(prefix) + r"\w+)\s+([-+0-9.eE]+)[fu]?\b"
+    return {m[1]: float(m[2]) for m in re.finditer(pat, text)}
 
 
 @dataclass

@@ -60,7 +60,7 @@ void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s)
     n->have_depth = true;
 }
 
-/* a * b / 65536: the high word of avr-libc's 16 x 16 -> 32 multiply, no shift loop */
+/* a * b / 65536: the high word of libgcc's 16 x 16 -> 32 multiply, no shift loop */
 static F_NOINLINE int16_t q16(int16_t a, int16_t b)
 {
     return (int16_t)(((int32_t)a * b) >> 16);

@@ -43,7 +43,7 @@ typedef struct {
     /* the first seven in the parameters' order, PARAM_NAV_M_EFF .. PARAM_NAV_DR_ERR0 */
     float m_eff_kg;     /* mass plus added mass */
     float k_lin, k_quad; /* drag: N/(m/s), N/(m/s)^2 */
-    float tau_thrust_s; /* NAV_TAU_T: the jets' force follows the command with this lag */
+    float tau_thrust_s; /* NAV_TAU_T: a motor's thrust follows its pulse with this lag */
     float yaw0_w_rad;   /* NAV_YAW0 */
     float dr_err, dr_err0;
     float depth_ofs_m;  /* DEPTH_OFS */
@@ -97,10 +97,10 @@ void nav_accel(nav_t *n, const float acc_b[3]);
 void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s);
 
 /* Dead reckoning over dt from the jets' forces (tangential ft, downward fz, per unit, as
- * nav_actuators gives them: finite by construction, not checked again): their body force through b (the mixer's effectiveness rows Fx,
- * Fy, Fz), its horizontal parts along and across the heading with
- * the roll and pitch (small angles: a tilted robot's vertical thrust pushes it forward or
- * sideways too). No trigonometry but the heading's. */
+ * nav_actuators gives them: finite by construction, not checked again): their body force
+ * through b (the mixer's effectiveness rows Fx, Fy, Fz), its horizontal parts along and
+ * across the heading with the roll and pitch (small angles: a tilted robot's vertical
+ * thrust pushes it forward or sideways too). No trigonometry but the heading's. */
 void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float fz[4], const float b[3][8], float dt_s);
 
 /* The units' force as it really is, from the pulses the mixer writes: the motor's thrust
