@@ -92,6 +92,17 @@ def test_ms5837_compensation_matches_the_python_model_across_depth_and_temperatu
     assert (t[0], p[0]) == ms.compensate(d1, d2)
 
 
+@settings(max_examples=500, deadline=None)
+@given(st.integers(0, (1 << 24) - 1), st.integers(0, (1 << 24) - 1),
+       st.tuples(*[st.integers(0, 0xFFFF)] * 6))
+def test_ms5837_compensation_matches_the_python_model_for_any_raw_values_and_calibration(d1, d2, c):
+    """Every 24-bit D1, D2 and 16-bit C1..C6, so every branch (below 20 and -15 degC) and the
+    widest intermediates: the firmware keeps dT and TEMP in 32 bits and widens their products."""
+    t, p = ffi.new("int32_t *"), ffi.new("int32_t *")
+    lib.ms5837_compensate(ffi.new("uint16_t[8]", [0, *c, 0]), d1, d2, t, p)
+    assert (t[0], p[0]) == ms.compensate(d1, d2, c)
+
+
 def _pid(kp=1.0, ki=0.0, kd=0.0, d_hz=0.0, i_max=10.0, out_max=100.0, wrap=False):
     p = ffi.new("pid_loop_t *")
     lib.pid_init(p, kp, ki, kd, d_hz, i_max, out_max, wrap)

@@ -38,37 +38,43 @@ uint8_t ms5837_crc4(const uint16_t prom[8])
 }
 
 /* floor(a / 2^k) for signed a: an arithmetic shift, spelled out so it does not depend on
- * the compiler's choice for >> of a negative value. */
-static int64_t fshr(int64_t a, uint8_t k)
+ * the compiler's choice for >> of a negative value (~a = -a - 1 >= 0 when a < 0). Not
+ * inlined: each use is a 64-bit shift and a branch (456 B more flash inline). */
+static __attribute__((noinline)) int64_t fshr(int64_t a, uint8_t k)
 {
-    return a >= 0 ? (a >> k) : -((-a + ((int64_t)1 << k) - 1) >> k);
+    return a >= 0 ? (a >> k) : ~(~a >> k);
 }
 
 void ms5837_compensate(const uint16_t c[8], uint32_t d1, uint32_t d2, int32_t *temp_c100, int32_t *p_mbar10)
 {
-    int64_t dT = (int64_t)d2 - ((int64_t)c[5] << 8);
-    int64_t temp = 2000 + fshr(dT * c[6], 23);
+    /* |dT| < 2^24 and |TEMP - 2000| < 2^15 fit 32 bits; their products are widened */
+    int32_t dT = (int32_t)d2 - ((int32_t)c[5] << 8);
+    int32_t temp = 2000 + (int32_t)fshr((int64_t)dT * c[6], 23);
     int64_t off = ((int64_t)c[2] << 16) + fshr((int64_t)c[4] * dT, 7);
     int64_t sens = ((int64_t)c[1] << 15) + fshr((int64_t)c[3] * dT, 8);
-    int64_t ti, offi, sensi;
+    int64_t dt2 = (int64_t)dT * dT;
+    int32_t ti;
+    int64_t offi, sensi;
+    int32_t d = temp - 2000;
+    int64_t t2 = (int64_t)d * d;
     if (temp < 2000) {
-        int64_t t2 = (temp - 2000) * (temp - 2000);
-        ti = fshr(3 * dT * dT, 33);
+        ti = (int32_t)fshr(3 * dt2, 33);
         offi = fshr(3 * t2, 1);
         sensi = fshr(5 * t2, 3);
         if (temp < -1500) {
-            int64_t t3 = (temp + 1500) * (temp + 1500);
+            int32_t e = temp + 1500;
+            int64_t t3 = (int64_t)e * e;
             offi += 7 * t3;
             sensi += 4 * t3;
         }
     } else {
-        ti = fshr(2 * dT * dT, 37);
-        offi = fshr((temp - 2000) * (temp - 2000), 4);
+        ti = (int32_t)fshr(2 * dt2, 37);
+        offi = fshr(t2, 4);
         sensi = 0;
     }
     off -= offi;
     sens -= sensi;
-    *temp_c100 = (int32_t)(temp - ti);
+    *temp_c100 = temp - ti;
     *p_mbar10 = (int32_t)fshr(fshr((int64_t)d1 * sens, 21) - off, 13);
 }
 
