@@ -649,3 +649,51 @@ def test_monitor_ends_on_ctrl_c_with_exit_0_and_a_complete_tlog(tmp_path, peer_f
     data = tlog.read_bytes()
     assert len(data) == n * (8 + len(MAV.MAVLink_heartbeat_message(12, 0, 0, 0, 0, 3).pack(MAV.MAVLink(None))))
     assert robot.rx_bytes == 0  # it sent nothing
+
+
+def test_monitor_counts_every_packet_it_records_when_ctrl_c_falls_after_a_write(tmp_path, peer_factory,
+                                                                                 monkeypatch, capsys):
+    """Ctrl-C used to raise KeyboardInterrupt wherever it fell: between the .tlog's write of a
+    packet and its count, the monitor said one packet less than the file held (seen once in a
+    full suite under load). Here SIGINT arrives as the 10th packet's bytes are written, the
+    worst moment: the count is the file's, and the monitor ends with 0 (after the message it
+    was handling: no KeyboardInterrupt, no last refresh)."""
+    import signal
+
+    from sur import monitor
+
+    class Writer:                            # the .tlog's file, sending Ctrl-C after its 10th write
+        def __init__(self, f):
+            self.f, self.n = f, 0
+
+        def write(self, b):
+            r = self.f.write(b)
+            self.n += 1
+            if self.n == 10:
+                os.kill(os.getpid(), signal.SIGINT)
+            return r
+
+        def close(self):
+            self.f.close()
+
+    opened = monitor.Tlog.__init__
+
+    def init(self, path, *a, **kw):
+        opened(self, path, *a, **kw)
+        self.f = Writer(self.f)
+
+    monkeypatch.setattr(monitor.Tlog, "__init__", init)
+    robot = peer_factory(hb_period_s=0.01)
+    tlog = tmp_path / "m.tlog"
+    before = signal.getsignal(signal.SIGINT)
+    rc, out, err = run(capsys, "monitor", "--port", robot.path, "--tlog", str(tlog), "--duration", "20")
+    assert rc == 0 and signal.getsignal(signal.SIGINT) is before      # the handler is put back
+    n = int(err.split()[1])
+    data = tlog.read_bytes()
+    records, i = 0, 0
+    while i < len(data):                     # 8 bytes of time, then a MAVLink 2 packet
+        assert data[i + 8] == 0xFD
+        length, flags = data[i + 9], data[i + 10]
+        i += 8 + 12 + length + (13 if flags & 1 else 0)
+        records += 1
+    assert i == len(data) and records == n >= 10, (n, records)

@@ -327,15 +327,30 @@ def do_monitor(args, session: Session) -> int:
             sys.stdout.write(st.line(now) + "\n")
         sys.stdout.flush()
 
-    # Ctrl-C (SIGINT) is how the monitor ends: started with SIGINT ignored (a script's
-    # background job, some IDEs and test runners), Python would leave it ignored and nothing
-    # but SIGKILL would stop it.
-    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    # Ctrl-C (SIGINT) is how the monitor ends, also when started with SIGINT ignored (a
+    # script's background job, some IDEs and test runners: Python would leave it ignored and
+    # nothing but SIGKILL would stop it). The first one ends the watch between two messages:
+    # raised as KeyboardInterrupt wherever it fell, it could fall between the .tlog's write of
+    # a packet and its count, and the count said one packet less than the file held. A second
+    # one interrupts whatever runs.
+    stop = threading.Event()
+    previous = None
+
+    def on_sigint(signum, frame):
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGINT, on_sigint)
     try:
-        monitor.watch(link, state, duration_s=args.duration, refresh_s=0.5 if tty else 1.0, on_refresh=show)
+        monitor.watch(link, state, duration_s=args.duration, refresh_s=0.5 if tty else 1.0, on_refresh=show,
+                      stop=stop)
     except KeyboardInterrupt:
         pass  # Ctrl-C is how a person ends the monitor
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
     if args.tlog:
         print(f"{PROG}: {session.tlog.packets} packets recorded to {args.tlog}", file=sys.stderr)
     if "HEARTBEAT" not in state.counts and args.duration is not None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import collections
 import math
 import struct
+import threading
 import time
 
 from .errors import InputFileError
@@ -229,9 +230,11 @@ class Tlog:
 
 # ---------------------------------------------------------------------- the loop
 def watch(link, state: MonitorState, duration_s: float | None = None, refresh_s: float = 1.0,
-          on_refresh=None, clock=time.monotonic) -> None:
+          on_refresh=None, clock=time.monotonic, stop: threading.Event | None = None) -> None:
     """Feed every message from the robot into ``state`` until ``duration_s`` passed (None:
     until interrupted), calling ``on_refresh(state, now)`` every ``refresh_s`` and at the end.
+    A set ``stop`` ends it (without a last refresh) between two messages, within
+    ``refresh_s``.
 
     The first vehicle HEARTBEAT makes its sender the link's target, so other systems on the
     port are not mixed in. Sends nothing."""
@@ -240,6 +243,8 @@ def watch(link, state: MonitorState, duration_s: float | None = None, refresh_s:
     next_refresh = t0
     gcs = link.dialect.MAV_TYPE_GCS
     while True:
+        if stop is not None and stop.is_set():
+            return
         now = clock()
         if end is not None and now >= end:
             if on_refresh is not None:
