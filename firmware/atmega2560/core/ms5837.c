@@ -47,7 +47,8 @@ static __attribute__((noinline)) int64_t fshr(int64_t a, uint8_t k)
 
 void ms5837_compensate(const uint16_t c[8], uint32_t d1, uint32_t d2, int32_t *temp_c100, int32_t *p_mbar10)
 {
-    /* |dT| < 2^24 and |TEMP - 2000| < 2^15 fit 32 bits; their products are widened */
+    /* dT and TEMP fit 32 bits for any calibration (|dT| < 2^24, |TEMP| < 2^18); their
+     * products are widened */
     int32_t dT = (int32_t)d2 - ((int32_t)c[5] << 8);
     int32_t temp = 2000 + (int32_t)fshr((int64_t)dT * c[6], 23);
     int64_t off = ((int64_t)c[2] << 16) + fshr((int64_t)c[4] * dT, 7);
