@@ -689,11 +689,5 @@ def test_monitor_counts_every_packet_it_records_when_ctrl_c_falls_after_a_write(
     rc, out, err = run(capsys, "monitor", "--port", robot.path, "--tlog", str(tlog), "--duration", "20")
     assert rc == 0 and signal.getsignal(signal.SIGINT) is before      # the handler is put back
     n = int(err.split()[1])
-    data = tlog.read_bytes()
-    records, i = 0, 0
-    while i < len(data):                     # 8 bytes of time, then a MAVLink 2 packet
-        assert data[i + 8] == 0xFD
-        length, flags = data[i + 9], data[i + 10]
-        i += 8 + 12 + length + (13 if flags & 1 else 0)
-        records += 1
-    assert i == len(data) and records == n >= 10, (n, records)
+    record = 8 + len(MAV.MAVLink_heartbeat_message(12, 0, 0, 0, 0, 3).pack(MAV.MAVLink(None)))  # the peer's
+    assert len(tlog.read_bytes()) == n * record and n >= 10

@@ -1,6 +1,7 @@
 /* ms5837.c - see ms5837.h. */
 #include "ms5837.h"
 #include "hal.h"
+#include "fmath.h"
 
 #include <string.h>
 
@@ -40,7 +41,7 @@ uint8_t ms5837_crc4(const uint16_t prom[8])
 /* floor(a / 2^k) for signed a: an arithmetic shift, spelled out so it does not depend on
  * the compiler's choice for >> of a negative value (~a = -a - 1 >= 0 when a < 0). Not
  * inlined: each use is a 64-bit shift and a branch (456 B more flash inline). */
-static __attribute__((noinline)) int64_t fshr(int64_t a, uint8_t k)
+static F_NOINLINE int64_t fshr(int64_t a, uint8_t k)
 {
     return a >= 0 ? (a >> k) : ~(~a >> k);
 }
