@@ -144,6 +144,7 @@ void nav_init(nav_t *n);
 void nav_reset_origin(nav_t *n, const nav_cfg_t *c);
 void nav_attitude(nav_t *n, const nav_cfg_t *c, const float euler_rad[3], const float rate_rps[3]);
 void nav_accel(nav_t *n, const float acc_b[3]);
+void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, uint32_t t_ms);
 void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float fz[4], const float b[3][8], float dt_s);
 void nav_actuators(nav_t *n, const nav_cfg_t *c, const uint16_t servo_us[4], const uint16_t motor_us[4], float ft[4],
                    float fz[4]);

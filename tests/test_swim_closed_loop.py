@@ -50,11 +50,13 @@ def test_twelve_target_tour_against_the_plan(tmp_path, backend):
     rep = _run(tmp_path, "tour12_4_3.toml", backend)
     assert rep["result"] == "complete"
     inner, final = rep["targets"][:-1], rep["targets"][-1]
-    # Measured (native / avr): worst intermediate miss 0.156 / 0.149 m; return 0.057 / 0.052 m
-    # (GUIDE_ACC_MIN 0.3 in the scenario).
+    # Measured (native / avr): worst intermediate miss 0.146 / 0.138 m; return 0.072 / 0.060 m,
+    # where the estimate ends 0.005 / 0.026 m from the truth (GUIDE_ACC_MIN 0.3 in the scenario).
     for t in inner:
         assert t["reached"] and t["miss_m"] <= t["accept_m"], t
     assert final["reached"] and final["miss_m"] <= 0.10, final  # 10 cm at the end, in truth
+    # the dead reckoning after 9.5 m (0.083 / 0.107 m before vz entered the drag, nav.c)
+    assert math.hypot(*rep["end_position_error_m"][:2]) <= 0.05, rep["end_position_error_m"]
     assert rep["path_length_m"] <= 1.10 * 9.5297
     assert rep["mission_time_s"] <= 1.25 * 9.5297 / 0.15
     # the robot's own estimate at the end, against the truth

@@ -217,7 +217,7 @@ uint8_t ctl_tick(ctl_t *c, const params_t *p, uint32_t now_ms, float dt_s)
     }
     s->imu_new = 0;
     if (s->baro_new) {
-        nav_depth(&c->nav, &c->nav_cfg, ms5837_depth_m(&s->baro, par(p, PARAM_FLUID_RHO)), 0.021f);
+        nav_depth(&c->nav, &c->nav_cfg, ms5837_depth_m(&s->baro, par(p, PARAM_FLUID_RHO)), s->baro.t_read_ms);
         s->baro_new = false;
     }
     bool active = c->mode == SUR_MODE_MISSION || c->mode == SUR_MODE_HOLD;

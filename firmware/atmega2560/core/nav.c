@@ -46,16 +46,21 @@ void nav_attitude(nav_t *n, const nav_cfg_t *c, const float e[3], const float r[
     n->have_att = true;
 }
 
-void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s)
+void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, uint32_t t_ms)
 {
     if (!f_isfinite(sensor_depth_m)) {
         return;
     }
     float z = sensor_depth_m + c->depth_ofs_m;
-    if (n->have_depth && dt_s > 0.0f) {
-        n->vz = (z - n->z_last) / dt_s;
+    float dt = (float)(t_ms - n->z_t_ms) * 0.001f; /* unsigned: right across the clock's wrap */
+    if (n->have_depth && dt > 0.0f) {
+        /* The readings' differences low-passed over NAV_TAU_VZ_S, (dz/dt - vz) dt / (tau +
+         * dt): one reading's difference is mostly the sensor's noise (0.2 m/s rms at 21 ms
+         * against a 0.04 m/s dive). dt is the readings' real interval (nav.h). */
+        n->vz += (z - n->z - n->vz * dt) / (NAV_TAU_VZ_S + dt);
     }
-    n->z = n->z_last = z;
+    n->z = z;
+    n->z_t_ms = t_ms;
     n->sigma_z_m = c->z_sigma_m;
     n->have_depth = true;
 }
@@ -128,10 +133,11 @@ void nav_propagate(nav_t *n, const nav_cfg_t *c, const float ft[4], const float 
     n->fx_n = cth * f[0] + th * ph * f[1] + th * cph * f[2];
     n->fy_n = cph * f[1] - ph * f[2];
     /* A sphere's drag opposes its velocity through the water, with the quadratic part on the
-     * speed (not per axis); and turning at r, the body-frame velocity trades between surge
-     * and sway while the momentum stays in the water's frame (u' += r v, v' -= r u). */
+     * speed (not per axis; vz's part too: a dive slows the surge); and turning at r, the
+     * body-frame velocity trades between surge and sway while the momentum stays in the
+     * water's frame (u' += r v, v' -= r u). */
     float r = n->rate[2];
-    float k = c->k_lin + c->k_quad * sqrtf(n->u * n->u + n->v * n->v);
+    float k = c->k_lin + c->k_quad * sqrtf(n->u * n->u + n->v * n->v + n->vz * n->vz);
     float ax = (n->fx_n - k * n->u) * c->inv_m_eff, ay = (n->fy_n - k * n->v) * c->inv_m_eff;
     float du = ax + r * n->v, dv = ay - r * n->u;
     n->u += du * dt_s;

@@ -6,14 +6,17 @@
  * Attitude: the JY901's roll and pitch; yaw in W is the IMU's yaw minus its value at the
  * mission start plus NAV_YAW0 (the robot is put in the water at the start point facing
  * NAV_YAW0; the IMU's yaw zero is its power-on heading). Depth of the centre: the sensor's
- * depth plus DEPTH_OFS (the sensor sits that far above the centre).
+ * depth plus DEPTH_OFS (the sensor sits that far above the centre); its rate vz: the readings'
+ * differences over their real interval (from the driver's clock: ~21 ms polled often, ~84 ms
+ * on the AVR image), low-passed over NAV_TAU_VZ_S (one difference is mostly noise).
  * Speed: surge u from m_eff du/dt = F_x - (k_l u + k_q u|u|) with the body force F_x the
  * jets give: each unit's thrust and nozzle angle follow what the mixer commands through the
  * motor's lag NAV_TAU_T and the servo's rate-limited lag (nav_actuators: a nozzle that swings
  * through the vertical to reverse its tangential force takes up to half a second, and a
  * lag on the commanded force alone made the estimate 20 % slow in fast turns), and the drag
  * coefficients as parameters (the same law the guidance inverts), the quadratic part on the
- * speed through the water (a sphere's drag opposes the velocity); sway likewise; the turn
+ * speed through the water, vz's included (a sphere's drag opposes the velocity: a dive slows
+ * the surge; without it the 12-target tour's estimate ended 0.08-0.11 m off); sway likewise; the turn
  * rate couples them (u' += r v, v' -= r u: the momentum stays in the water's frame). Position: x, y integrate the body velocity rotated by yaw. The water's
  * current and any unmodelled force are not seen: the horizontal error grows with the path,
  * and the honest figure is sigma_h = NAV_DR_ERR * path + NAV_DR_ERR0 (a parameter the lab
@@ -61,11 +64,11 @@ typedef struct {
     float rate[3];            /* body rates, rad/s */
     float x, y, z;            /* W, m (z: depth of the centre) */
     float u, v;               /* body surge / sway speed, m/s */
-    float vx, vy, vz;         /* W velocity, m/s */
+    float vx, vy, vz;         /* W velocity, m/s (vz low-passed, NAV_TAU_VZ_S) */
     float path_m;             /* dead-reckoned path since the reset */
     float sigma_h_m, sigma_z_m;
     float yaw_imu_ref;        /* IMU yaw at the last position reset */
-    float z_last;             /* for vz */
+    uint32_t z_t_ms;          /* when the last depth reading was taken (for vz) */
     float fx_n, fy_n;         /* the body force the speed model is driven by (heading frame) */
     int16_t unit_tq[4];       /* each unit's thrust as it really is: 1/32 us of motor pulse ... */
     int16_t unit_x[4];        /* ... and its nozzle: 1/32 us of servo pulse from the vertical */
@@ -81,6 +84,7 @@ typedef struct {
 #define NAV_CONTACT_OFF_M 0.05f /* a contact holds until the estimate is this far clear of its plane */
 #define NAV_SERVO_TAU_S 0.05f   /* the nozzle servo: a first-order lag ... */
 #define NAV_SERVO_RPS 6.0f      /* ... at most this fast (rad/s) */
+#define NAV_TAU_VZ_S 0.25f      /* vz: the depth readings' differences low-passed with this lag */
 
 void nav_init(nav_t *n);
 
@@ -93,8 +97,9 @@ void nav_attitude(nav_t *n, const nav_cfg_t *c, const float euler_rad[3], const 
 /* New accelerometer sample: specific force in B, m/s^2 (JY901). */
 void nav_accel(nav_t *n, const float acc_b[3]);
 
-/* New sensor depth, m. */
-void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, float dt_s);
+/* New sensor depth, m, taken at t_ms (the driver's clock, ms): z, and vz from the readings'
+ * differences over their real interval, low-passed (NAV_TAU_VZ_S). */
+void nav_depth(nav_t *n, const nav_cfg_t *c, float sensor_depth_m, uint32_t t_ms);
 
 /* Dead reckoning over dt from the jets' forces (tangential ft, downward fz, per unit, as
  * nav_actuators gives them: finite by construction, not checked again): their body force
