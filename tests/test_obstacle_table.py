@@ -119,6 +119,47 @@ def test_a_new_camera_track_of_a_moving_entry_keeps_its_velocity_and_dynamic_fla
     assert e[0].v[1] == pytest.approx(0.05, abs=0.01)
 
 
+@pytest.mark.parametrize("vy, sigma_v, dynamic, moves", [
+    (0.02, 0.024, False, False),   # S1 of Figs. 32-33: static, its velocity the camera's noise
+    (-0.055, 0.03, False, False),  # within 2 sigma: noise (moved on: 0.55 m, past the 0.5 m gate)
+    (0.06, 0.02, False, True),     # a slow mover not yet DYNAMIC, over 2 sigma: moves on (held: 0.6 m off)
+    (0.10, 0.02, True, True),      # DYNAMIC
+])
+def test_an_unseen_static_entry_holds_where_it_was_seen_and_a_moving_one_moves_on(vy, sigma_v, dynamic, moves):
+    """With the dead reckoning right (nav.h: vz in the drag), a static obstacle's velocity in
+    the table is the camera's noise: moved on with it for 10 s unseen, S1's entry of Figs.
+    32-33 was 0.21 m from S1 (seed 17 at 21.5 s, `sur-sim why`) and the robot touched it. An
+    entry moves on (obst_moves) when DYNAMIC or faster than twice its sigma_v; a new camera
+    track 10 s later finds the entry where it is expected, held or moved on."""
+    from hil import core_units
+    u = core_units.load()
+    ffi = u.ffi
+    tab = ffi.new("obst_table_t *")
+    u.lib.obst_init(tab)
+    nav = ffi.new("nav_t *")
+    u.lib.nav_init(nav)
+
+    def report(t_ms, tid, y):
+        r = ffi.new("mavlink_sur_obstacle_t *", {"time_boot_ms": t_ms, "x": 1.5, "y": y, "z": 0.0, "vx": 0.0,
+                                                   "vy": vy, "vz": 0.0, "radius": 0.125, "half_height": 0.125,
+                                                   "sigma_pos": 0.01, "sigma_vel": sigma_v, "sigma_radius": 0.005,
+                                                   "id": tid, "flags": 1 if dynamic else 0})
+        u.lib.obst_ingest(tab, r, nav, t_ms)
+
+    for k in range(30):                        # 1.5 s of a track, its position still
+        report(1000 + 50 * k, 3, 0.0)
+    e = [i for i in range(4) if tab.o[i].used]
+    assert len(e) == 1
+    o = tab.o[e[0]]
+    assert bool(o.flags & 1) == dynamic and o.v[1] == pytest.approx(vy, abs=0.005)
+    assert u.lib.obst_moves(ffi.addressof(tab.o, e[0])) == (1.0 if moves else 0.0)
+    # 10 s later the camera has a new track where the entry should be: held, or moved on
+    t = 1000 + 50 * 29 + 10000
+    report(t, 7, vy * 10.0 if moves else 0.0)
+    e = [o for o in tab.o if o.used]
+    assert len(e) == 1 and e[0].id == 7, [(o.id, o.p[1]) for o in e]   # the same obstacle
+
+
 def test_the_belief_panel_matches_entries_to_the_truth():
     """hil.sim.belief (avoid.png's table panel) on hand-made SUR_TRACK entries: an entry is in
     the table while it was told within HEARD_S, moved on with its velocity for its age (at most

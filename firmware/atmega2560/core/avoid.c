@@ -206,15 +206,16 @@ void avoid_begin(avoid_t *a, const avoid_cfg_t *c, const obst_table_t *t, const 
         if (!o->used) {
             continue;
         }
-        /* the time since its report moves every obstacle on with its filtered velocity (a slow
-         * one flagged static must not be left behind: holding static entries still doubled
-         * the crossing-at-90 collisions), and swells a moving one's zone, capped; a static
-         * one (the table's DYNAMIC flag clear) keeps the size it was seen with */
+        /* the time since its report moves an obstacle on with its filtered velocity when
+         * obst_moves says it moves (DYNAMIC, or a slow one flagged static whose velocity is
+         * over twice its sigma: it must not be left behind), and swells a moving one's zone,
+         * capped; a static one (the table's DYNAMIC flag clear) keeps the size it was seen
+         * with, and one whose velocity is noise stays where it was seen */
         float age = (float)(uint32_t)(now_ms - o->t_ms) * 0.001f;
         if (age > OBST_KEEP_MS * 0.001f) {
             age = OBST_KEEP_MS * 0.001f;
         }
-        float ea = age < AVOID_EXTRAP_S ? age : AVOID_EXTRAP_S; /* beyond it the zone grows instead */
+        float ea = (age < AVOID_EXTRAP_S ? age : AVOID_EXTRAP_S) * obst_moves(o); /* beyond: the zone grows */
         if (!(o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
             age = 0.0f;
         }

@@ -21,6 +21,12 @@ bool obst_camera_ok(const obst_table_t *t, uint32_t now_ms)
     return t->seen && (uint32_t)(now_ms - t->last_rx_ms) <= OBST_SILENT_MS;
 }
 
+float obst_moves(const obst_t *o)
+{
+    bool moves = (o->flags & SUR_OBSTACLE_FLAGS_DYNAMIC) || f_abs(o->v[0]) + f_abs(o->v[1]) > 2.0f * o->sigma_vel_mps;
+    return moves ? 1.0f : 0.0f; /* a factor of the time: no branch at the three callers */
+}
+
 /* Body vector to W: yaw exactly, roll and pitch to first order. */
 static void to_world(const nav_t *n, const float b[3], float w[3])
 {
@@ -77,7 +83,7 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
          * blob into two tracks) */
         if (o->used && o->id != r->id) {
             uint32_t quiet = r->time_boot_ms - o->t_ms;
-            float ta = (float)quiet * 0.001f;
+            float ta = (float)quiet * 0.001f * obst_moves(o);
             if (ta > AVOID_EXTRAP_S) {
                 ta = AVOID_EXTRAP_S;
             }
@@ -200,7 +206,7 @@ void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms)
         if ((age <= OBST_EXPIRE_MS && !o->lost) || (uint32_t)(now_ms - t->turning_ms) <= OBST_EXPIRE_MS) {
             continue; /* fresh, or its reports were left out while the robot turned */
         }
-        float dt = (float)age * 0.001f;
+        float dt = (float)age * 0.001f * obst_moves(o);
         const float p[3] = {o->p[0] + o->v[0] * dt, o->p[1] + o->v[1] * dt, o->p[2]};
         if (in_view(n, p, o->radius_m)) {
             o->used = false; /* the camera would see it if it were there */

@@ -11,6 +11,10 @@
  * not believed. DYNAMIC: the camera says so and the filtered speed is above OBST_DYNAMIC_MPS
  * and 4 sigma_v. An entry the camera should see (its disc inside the fields of view from the
  * lens, with a margin) and does not report is dropped; out of view it is remembered.
+ * Unseen, an entry moves on with its velocity when it moves (obst_moves: DYNAMIC, or faster
+ * than twice its sigma_v) and holds where it was seen when its velocity is noise (with the
+ * dead reckoning right, a static obstacle's velocity is the camera's error: moved on with
+ * it for 10 s, S1's entry of Figs. 32-33 stood 0.21 m from S1).
  * Reports made while the robot turns faster than OBST_TURN_MAX_RPS are left out: the view
  * sweeps, the blobs smear and split, the camera's tracks jump; the table keeps what it had.
  *
@@ -79,6 +83,12 @@ void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *
 
 /* Drops expired entries (the navigation's pose says which are in the camera's view). */
 void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms);
+
+/* 1 when an unseen entry moves on with its velocity, 0 when it holds where it was seen: a
+ * static one (DYNAMIC clear) whose velocity is within twice its sigma (|vx| + |vy|) is the
+ * camera's noise, with the dead reckoning right (nav.h: vz in the drag) the robot's drift is
+ * not in it. */
+float obst_moves(const obst_t *o);
 
 /* True when the camera talked within OBST_SILENT_MS. */
 bool obst_camera_ok(const obst_table_t *t, uint32_t now_ms);
