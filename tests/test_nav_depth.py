@@ -14,17 +14,17 @@ import pytest
 
 from hil.core_units import load
 from hil.sim.why import firmware_constants
+from test_nav_contact import K_LIN, K_QUAD
+from test_nav_contact import _cfg as _swim_cfg
 
 U = load()
 ffi, lib = U.ffi, U.lib
 TAU = firmware_constants("nav.h", "NAV_")["NAV_TAU_VZ_S"]
-M, K_LIN, K_QUAD = 12.0, 2.0, 50.0
 
 
 def _cfg():
-    c = ffi.new("nav_cfg_t *")
-    c.m_eff_kg, c.k_lin, c.k_quad, c.tau_thrust_s = M, K_LIN, K_QUAD, 0.0
-    c.inv_m_eff = 1.0 / M
+    """test_nav_contact's point robot (its drag law), the sensor 5 cm above the centre."""
+    c = _swim_cfg()
     c.depth_ofs_m, c.z_sigma_m = 0.05, 0.01
     return c
 
