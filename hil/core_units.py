@@ -150,7 +150,6 @@ void nav_actuators(nav_t *n, const nav_cfg_t *c, const uint16_t servo_us[4], con
                    float fz[4]);
 void obst_ingest(obst_table_t *t, const mavlink_sur_obstacle_t *r, const nav_t *n, uint32_t now_ms);
 float obst_moves(const obst_t *o);
-void obst_expire(obst_table_t *t, const nav_t *n, uint32_t now_ms);
 """
 
 _mod = None
