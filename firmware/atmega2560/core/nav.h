@@ -17,9 +17,10 @@
  * coefficients as parameters (the same law the guidance inverts), the quadratic part on the
  * speed through the water, vz's included (a sphere's drag opposes the velocity: a dive slows
  * the surge; without it the 12-target tour's estimate ended 0.08-0.11 m off); sway likewise;
- * the turn rate couples them (u' += r v, v' -= r u: the momentum stays in the water's frame). Position: x, y integrate the body velocity rotated by yaw. The water's
- * current and any unmodelled force are not seen: the horizontal error grows with the path,
- * and the honest figure is sigma_h = NAV_DR_ERR * path + NAV_DR_ERR0 (a parameter the lab
+ * the turn rate couples them (u' += r v, v' -= r u: the momentum stays in the water's
+ * frame). Position: x, y integrate the body velocity rotated by yaw. The water's current
+ * and any unmodelled force are not seen: the horizontal error grows with the path, and the
+ * honest figure is sigma_h = NAV_DR_ERR * path + NAV_DR_ERR0 (a parameter the lab
  * fits in the pool; the simulator's campaigns measure it). The vertical sigma is the
  * sensor's, a parameter too.
  *
