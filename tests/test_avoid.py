@@ -333,6 +333,38 @@ def test_an_old_entry_swells_at_most_by_the_cap_and_one_outside_the_pool_is_no_o
     assert a.active and a.t_zone < 20.0
 
 
+def test_a_depth_change_is_taken_when_it_leaves_the_shorter_turns_time_to_spare(u):
+    """Head-on, 0.20 m deeper (the encounter campaign's head_on_deep): going over the obstacle
+    (R_B + half-height + margin = 0.495 m above it, z 0.005) takes 2.95 s at AVOID_V_DIVE
+    from z 0.30, longer than either turn (1.05-1.8 s). It was taken only when quicker than
+    the shorter turn, so the timing, which acts later, when the robot has dived to its
+    cruise depth, turned where immediate, still near the surface, went over (73 against 115
+    of 300 runs at the straight path's length, 0.10 m more path on average). Now it is
+    taken when it is done before the zone with the shorter turn's time to spare: should it
+    fail, the turn is left."""
+    ffi = u.ffi
+    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.3, "des_x": 1, "des_y": 0, "des_yaw": 0,
+                                     "des_speed": 0.15})
+    got = {}
+    for x in (1.5, 1.8, 2.5):                       # t_zone 4.02, 5.22, 8.02 s
+        tab = ffi.new("obst_table_t *")
+        u.lib.obst_init(tab)
+        put_obstacle(tab, 0, x, 0.0, 0.5, -0.10, 0.0)
+        a = ffi.new("avoid_t *")
+        u.lib.avoid_init(a)
+        u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, 0.3, 0.3, 0, 0.08)
+        tmin = min(a.t_left, a.t_right)
+        assert 1.0 < tmin < 2.95, x
+        got[x] = (a.state, round(a.depth_cmd, 3), a.t_zone > 2.95 + tmin)
+    assert got[1.5] == (2, 0.3, False)              # no time to spare: the turn
+    assert got[1.8] == got[2.5] == (4, 0.005, True)  # over it
+    # a static obstacle is not dived over (the camera sees only part of what stands)
+    put_obstacle(tab, 0, 2.5, 0.0, 0.5, 0.0, 0.0)
+    u.lib.avoid_init(a)
+    u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, 0.3, 0.3, 0, 0.08)
+    assert a.state == 2
+
+
 def _decide(u, tab, mode=2, k=1.5, des=(1.0, 0.0)):
     a = u.ffi.new("avoid_t *")
     u.lib.avoid_init(a)

@@ -477,11 +477,17 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     }
     if (!a->active && (w->prim_flags & SUR_OBSTACLE_FLAGS_DYNAMIC)) {
         /* depth change (eqs 4-6, Fig. 9: to let a moving obstacle pass): over or under, when
-         * it is quicker than the shorter turn and done before the zone. Not for static ones:
-         * the camera sees only part of what may stand on the floor or hang from the surface. */
+         * it is done before the zone with the shorter turn's time to spare (should it fail,
+         * the turn is left). It had to be quicker than the shorter turn: acting later, when
+         * the robot had dived to its cruise depth, the timing turned where immediate went
+         * over (head_on_deep, docs/avoidance.md). Not for static ones: the camera sees only
+         * part of what may stand on the floor or hang from the surface. */
         float need = AVOID_R_B_M + w->prim_hh + c->margin_m;
         float up = w->prim_z - need, down = w->prim_z + need;
-        float tmin = tl < trr ? tl : trr;
+        float tmin = tl < trr ? tl : trr; /* (no turn reachable: none to spare) */
+        if (!f_isfinite(tmin)) {
+            tmin = 0.0f;
+        }
         float best_z = F_NAN, best_tv = F_INF;
         if (up >= c->z_min) {
             best_z = up;
@@ -491,7 +497,7 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
             best_z = down;
             best_tv = f_abs(w->r.z - down) * (1.0f / AVOID_V_DIVE);
         }
-        if (f_isfinite(best_z) && best_tv < tmin && best_tv < prim_t) {
+        if (f_isfinite(best_z) && best_tv + tmin < prim_t) {
             a->active = true;
             a->state = SUR_AVOID_STATE_DEPTH;
             a->depth_cmd = best_z;
