@@ -363,6 +363,17 @@ def test_a_depth_change_is_taken_when_it_leaves_the_shorter_turns_time_to_spare(
     u.lib.avoid_init(a)
     u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, 0.3, 0.3, 0, 0.08)
     assert a.state == 2
+    # no turn reachable (a large obstacle at 0.3 m/s, 1.6 m ahead: the cone holds every heading
+    # at the cruise speed): none to spare, the depth change only has to be done before the
+    # zone, 1.62 s away: from z 0.10 (0.95 s) it is, from z 0.30 (2.95 s) not
+    for z, state in ((0.1, 4), (0.3, 2)):
+        put_obstacle(tab, 0, 1.6, 0.0, 0.5, -0.30, 0.0, r=0.5)
+        r.z = z
+        u.lib.avoid_init(a)
+        u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, z, z, 0, 0.08)
+        assert (a.t_left, a.t_right) == (math.inf, math.inf)
+        assert a.t_zone == pytest.approx((1.6 - 0.87) / 0.45, rel=1e-4)
+        assert a.state == state, z
 
 
 def _decide(u, tab, mode=2, k=1.5, des=(1.0, 0.0)):
