@@ -342,17 +342,12 @@ def test_a_depth_change_is_taken_when_it_leaves_the_shorter_turns_time_to_spare(
     of 300 runs at the straight path's length, 0.10 m more path on average). Now it is
     taken when it is done before the zone with the shorter turn's time to spare: should it
     fail, the turn is left."""
-    ffi = u.ffi
-    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.3, "des_x": 1, "des_y": 0, "des_yaw": 0,
-                                     "des_speed": 0.15})
     got = {}
     for x in (1.5, 1.8, 2.5):                       # t_zone 4.02, 5.22, 8.02 s
-        tab = ffi.new("obst_table_t *")
+        tab = u.ffi.new("obst_table_t *")
         u.lib.obst_init(tab)
         put_obstacle(tab, 0, x, 0.0, 0.5, -0.10, 0.0)
-        a = ffi.new("avoid_t *")
-        u.lib.avoid_init(a)
-        u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, 0.3, 0.3, 0, 0.08)
+        a = _decide(u, tab, z=0.3)
         tmin = min(a.t_left, a.t_right)
         assert 1.0 < tmin < 2.95, x
         got[x] = (a.state, round(a.depth_cmd, 3), a.t_zone > 2.95 + tmin)
@@ -360,28 +355,24 @@ def test_a_depth_change_is_taken_when_it_leaves_the_shorter_turns_time_to_spare(
     assert got[1.8] == got[2.5] == (4, 0.005, True)  # over it
     # a static obstacle is not dived over (the camera sees only part of what stands)
     put_obstacle(tab, 0, 2.5, 0.0, 0.5, 0.0, 0.0)
-    u.lib.avoid_init(a)
-    u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, 0.3, 0.3, 0, 0.08)
-    assert a.state == 2
+    assert _decide(u, tab, z=0.3).state == 2
     # no turn reachable (a large obstacle at 0.3 m/s, 1.6 m ahead: the cone holds every heading
     # at the cruise speed): none to spare, the depth change only has to be done before the
     # zone, 1.62 s away: from z 0.10 (0.95 s) it is, from z 0.30 (2.95 s) not
     for z, state in ((0.1, 4), (0.3, 2)):
         put_obstacle(tab, 0, 1.6, 0.0, 0.5, -0.30, 0.0, r=0.5)
-        r.z = z
-        u.lib.avoid_init(a)
-        u.lib.avoid_update(a, cfg(u, mode=2), tab, r, 3.0, 0.0, z, z, 0, 0.08)
+        a = _decide(u, tab, z=z)
         assert (a.t_left, a.t_right) == (math.inf, math.inf)
         assert a.t_zone == pytest.approx((1.6 - 0.87) / 0.45, rel=1e-4)
         assert a.state == state, z
 
 
-def _decide(u, tab, mode=2, k=1.5, des=(1.0, 0.0)):
+def _decide(u, tab, mode=2, k=1.5, des=(1.0, 0.0), z=0.2):
     a = u.ffi.new("avoid_t *")
     u.lib.avoid_init(a)
-    r = u.ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": des[0], "des_y": des[1],
+    r = u.ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": z, "des_x": des[0], "des_y": des[1],
                                        "des_yaw": math.atan2(des[1], des[0]), "des_speed": 0.15})
-    u.lib.avoid_update(a, cfg(u, mode=mode, k=k), tab, r, 3.0, 0.0, 0.2, 0.2, 0, 0.08)
+    u.lib.avoid_update(a, cfg(u, mode=mode, k=k), tab, r, 3.0, 0.0, z, z, 0, 0.08)
     return a
 
 
