@@ -131,6 +131,40 @@ def test_why_replays_the_robots_own_decisions(runs, name):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
 
 
+@pytest.mark.parametrize("name", ["avoid_static_30", "avoid_dynamic_31"])
+def test_why_replays_a_manoeuvre_in_progress_from_its_start(runs, name):
+    """A window that begins in the middle of a manoeuvre is extended back to the robot's last
+    report of being clear before it: a fresh state begun mid-manoeuvre would take its own side
+    (cross90_left at 0.05 m/s, seed 24: 25 % agreement). The decision at T is then the one the
+    whole run's replay makes."""
+    from hil.sim import why
+    _rep, out = runs(name, "timing")
+    run = why.load_run(out)
+    i0 = next(i for i, r in enumerate(run.reports) if r[1] in (2, 3))       # the first manoeuvre
+    i1 = next(i for i in range(i0, len(run.reports)) if run.reports[i][1] in why.IDLE_STATES)
+    begin, end = run.reports[i0][0], run.reports[i1][0]
+    assert end - begin > 3.0, (begin, end)                     # long enough to begin inside it
+    t = end - 0.5
+    steps = why.replay(run, t, window_s=t - begin - 1.0)      # the window starts 1 s into it
+    # (from clear, not from watch: the replay runs a report ahead of the telemetry, and at the
+    # robot's last watch it may already have taken its side)
+    clear = next(r for r in reversed(run.reports[:i0]) if r[1] == 0)
+    assert steps[0].t == pytest.approx(clear[0], abs=why.UPDATE_S)
+    whole = why.replay(run, t, window_s=t)
+    a, b = steps[-1], whole[-1]
+    assert (a.state, a.side, a.obst_id) == (b.state, b.side, b.obst_id)
+    assert a.yaw_cmd == pytest.approx(b.yaw_cmd, abs=1e-3)
+    frac, n = why.agreement(run, steps)
+    assert n >= 30 and frac >= 0.9, (frac, n)
+    # before the manoeuvre a window is what it says
+    t = begin - 0.2
+    assert why.replay(run, t, window_s=2.0)[0].t == pytest.approx(t - 2.0, abs=why.UPDATE_S)
+    r = why_cli(out, f"{end - 0.5:.2f}", "--window", f"{end - begin - 1.5:.2f}", "--no-plot")
+    assert r.returncode == 0, r.stderr
+    shown = float(r.stdout.split(" s, before the robot's manoeuvre began")[0].rsplit("from ", 1)[1])
+    assert shown == pytest.approx(clear[0], abs=why.UPDATE_S)
+
+
 def test_why_refuses_what_it_cannot_explain(runs, tmp_path):
     _rep, out = runs("avoid_static_30", "timing")
     r = why_cli(tmp_path / "nothing", 5)

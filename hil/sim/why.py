@@ -16,7 +16,13 @@ records beside the pool as well as the one ``sur-sim run`` writes:
   which the robot holds unless someone set them before (``--param NAME=VALUE`` to say).
 
 The replay starts ``window`` seconds before T with a fresh avoidance state and runs its 12.5
-Hz updates to T, so the side's hysteresis and the end condition's hold have their history.
+Hz updates to T, so the side's hysteresis and the end condition's hold have their history. A
+manoeuvre the robot was in at T - window is replayed from its start: the replay begins at the
+robot's last report before then that it was clear. Begun in the middle, a fresh state takes
+its own side, and the replay follows another manoeuvre than the robot's (cross90_left at
+0.05 m/s, seed 24, T 13.2 s: 25 % agreement from 3.2 s, 96 % from the last clear report at
+2.2 s). Not from a report of watching: the replay, on the 50 Hz frames' times, runs about a
+report ahead of the 10 Hz telemetry, and may have taken its side there already (27 %).
 It is a reconstruction: the table's report counts (the young-track rule) come from
 camera.tlog when it is there (else tracks count as mature), the firmware's updates run on its
 50 Hz estimate rather than the 10 Hz telemetry. ``agreement`` says how often the replayed
@@ -56,6 +62,7 @@ UPDATE_S = 0.08                 # ctl.c: every 4th 50 Hz step
 TRACK_S = 0.1                   # app.c: one SUR_TRACK every 5th step, the used entries in turn
 TRACK_SLACK_S = 0.06
 MISSION_STATE_ACTIVE = 3
+IDLE_STATES = (0,)             # SUR_AVOIDANCE: clear (no obstacle in conflict)
 LOS_MIN_M = 0.05                # guide.h: nearer than this the line of sight keeps its heading
 NEAR_M = 2.5                    # true obstacles this near the robot are listed (obst.h OBST_VIEW_FAR_M)
 # the parameters the replay needs (avoid_cfg_t and the guidance's speed)
@@ -317,8 +324,22 @@ def _table(run: Run, ffi, tab, slots: dict, t: float, now_ms: int, extrap_s: flo
     return out
 
 
+def replay_start(run: Run, t: float, window_s: float) -> float:
+    """Where the replay of the window before t begins: t - window_s, or earlier, at the robot's
+    last report of being clear before it, so that a manoeuvre in progress is replayed from its
+    start (the run's start if the robot never reported clear)."""
+    t0 = max(run.pos[0, 0], t - window_s)
+    i = bisect.bisect_right(run.reports, t0, key=_t)
+    while i > 0 and run.reports[i - 1][1] not in IDLE_STATES:
+        i -= 1
+    if i == bisect.bisect_right(run.reports, t0, key=_t):
+        return t0                      # clear at t0 (or nothing reported before it)
+    return run.reports[i - 1][0] if i > 0 else float(run.pos[0, 0])
+
+
 def replay(run: Run, t: float, window_s: float = 10.0) -> list[Step]:
-    """The avoidance's updates from t - window_s to t, with the firmware's code."""
+    """The avoidance's updates from t - window_s (or the start of the manoeuvre the robot was in
+    then, replay_start) to t, with the firmware's code."""
     if not run.pos[0, 0] <= t <= run.t_end:
         raise WhyError(f"T = {t:g} s is outside the run's telemetry ({run.pos[0, 0]:.1f} .. {run.t_end:.1f} s)")
     if window_s <= 0:
@@ -339,7 +360,7 @@ def replay(run: Run, t: float, window_s: float = 10.0) -> list[Step]:
     lib.obst_init(tab)
     slots: dict[int, int] = {}
     steps: list[Step] = []
-    t0 = max(run.pos[0, 0], t - window_s)
+    t0 = replay_start(run, t, window_s)
     n = int(math.floor((t - t0) / UPDATE_S + 1e-9))
     last_seq, was_active, last_ms = None, False, None
     for i in range(n + 1):
@@ -449,7 +470,9 @@ def explain(run: Run, steps: list[Step], window_s: float) -> str:
           f"t_R {_fmt(rep[5])}, yaw_cmd {_deg(rep[6])}\n")
     else:
         w("robot reported: no SUR_AVOIDANCE yet\n")
-    w(f"replayed (avoid.c, {window_s:g} s of 12.5 Hz updates before t): {STATES[s.state]}, "
+    span = s.t - steps[0].t
+    since = "" if span <= window_s + UPDATE_S else f", from {steps[0].t:.2f} s, before the robot's manoeuvre began"
+    w(f"replayed (avoid.c, {span:.1f} s of 12.5 Hz updates before t{since}): {STATES[s.state]}, "
       f"obstacle {s.obst_id if s.obst_id != 255 else '-'}, side "
       f"{ {1: 'right', -1: 'left', 0: '-'}[s.side]}, yaw_cmd {_deg(s.yaw_cmd)}\n")
     w(f"agreement with the reported state over the window: "
