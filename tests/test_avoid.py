@@ -239,6 +239,65 @@ def test_side_hysteresis_under_noisy_obstacle_velocity(u):
     assert len(set(fresh_sides)) == 2               # the noise alone would have flipped it
 
 
+def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacle(u):
+    """Crossing at 90 degrees at 0.05 m/s (sigma_v 0.02): the side was taken on a track of
+    3-11 reports whose velocity said still (0.00-0.02 m/s across), nearer the course: ahead of
+    the obstacle. The robot lost it from view, its entry was held where it was seen (0.03 m/s
+    is within twice sigma_v) and the robot met it on the way back (20 of the 22 collisions of
+    2,700 trials at 0.05 m/s). A side taken on a track of fewer than AVOID_SIDE_N reports is
+    revised once, while the track has AVOID_MATURE_N to AVOID_SIDE_N reports: behind the
+    obstacle when it crosses the course faster than AVOID_CROSS_SIDE_MPS (0.015 m/s) and both
+    sides are free, in a manoeuvre that is not an emergency."""
+    ffi = u.ffi
+    c = cfg(u, mode=2)
+    r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1.0, "des_y": 0.0, "des_yaw": 0.0,
+                                     "des_speed": 0.15})
+
+    def swim(reports):
+        """(n, vy) per update, the obstacle 1.5 m ahead and 0.3 m to the right of the course
+        (y -0.3), flagged static: the sides the manoeuvre had."""
+        a = ffi.new("avoid_t *")
+        u.lib.avoid_init(a)
+        sides = []
+        for k, (n, vy) in enumerate(reports):
+            tab = ffi.new("obst_table_t *")
+            u.lib.obst_init(tab)
+            put_obstacle(tab, 0, 1.5, -0.3, 0.2, 0.0, vy, sv=0.02, t_ms=k * 80, n=n, flags=0)
+            u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
+            assert a.active and a.state == 2
+            sides.append(a.side)
+        return sides
+
+    # still at first (5 reports): the side nearer the course, left of it (+1, +yaw), where the
+    # obstacle goes
+    young = [(5, 0.0), (8, 0.005)]
+    assert swim(young) == [1, 1]
+    # the track matures, 0.025 m/s across to the left: behind it (right), at the first update
+    # that says so, and kept after, whatever the velocity does
+    later = [(11, 0.025), (14, 0.025), (17, -0.03), (20, -0.03), (23, -0.03), (26, 0.0), (29, 0.04), (45, -0.04)]
+    assert swim(young + later) == [1, 1, -1, -1, -1, -1, -1, -1, -1, -1]
+    # slower across than AVOID_CROSS_SIDE_MPS while the track has 10-39 reports: kept
+    slow = [(n, 0.01) for n in range(10, 40, 3)] + [(45, 0.04), (50, 0.04)]
+    assert set(swim(young + slow)) == {1}
+    # a side taken on a track of AVOID_SIDE_N reports or more is the usual hysteresis's: kept
+    assert set(swim([(40, 0.0), (43, 0.025), (46, 0.04), (49, 0.04)])) == {1}
+    # only with both sides free: a wall on the right (the work volume's edge 0.2 m away)
+    c.y_min = -0.2
+    assert set(swim(young + later[:3])) == {1}
+    c.y_min = -5
+    # not in an emergency (no time for second thoughts): the obstacle 0.45 m ahead
+    a = ffi.new("avoid_t *")
+    u.lib.avoid_init(a)
+    got = []
+    for k, (n, vy) in enumerate(young + later[:3]):
+        tab = ffi.new("obst_table_t *")
+        u.lib.obst_init(tab)
+        put_obstacle(tab, 0, 0.45, -0.15, 0.2, 0.0, vy, sv=0.02, t_ms=k * 80, n=n, flags=0)
+        u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
+        got.append((a.state, a.side))
+    assert got == [(3, 1)] * 5
+
+
 def test_occupied_target_is_skipped_after_confirmation(u):
     ffi = u.ffi
     c = cfg(u)

@@ -418,10 +418,21 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     } else {
         want = 0; /* no boundary reachable at this speed */
     }
+    /* a side taken on a young track's first guess of its velocity is revised once, when the
+     * track is known: behind an obstacle that crosses the course while both sides are free
+     * (a slow crossing one, its velocity under twice its sigma, was passed ahead of, lost
+     * from view and met on the way back to the track; docs/avoidance.md). Not in an
+     * emergency: there is no time for second thoughts. */
+    bool revise = a->state == SUR_AVOID_STATE_AVOID && a->side_guess && w->prim_n >= AVOID_MATURE_N
+                  && w->prim_n < AVOID_SIDE_N && f0 && f1 && f_abs(cr) > AVOID_CROSS_SIDE_MPS;
+    if (revise) {
+        a->side_guess = false;
+        want = behind;
+    }
     /* hysteresis: a manoeuvre keeps its side unless that side is blocked while the other is
      * free for AVOID_FLIP_N updates in a row */
     int8_t best_side = want;
-    if (a->active && a->side != 0 && want != 0 && want != a->side) {
+    if (a->active && a->side != 0 && want != 0 && want != a->side && !revise) {
         uint8_t jc = a->side > 0 ? 1u : 0u, jw = want > 0 ? 1u : 0u;
         bool forced = s_t[jc] < AVOID_HORIZON_S && s_t[jw] >= AVOID_HORIZON_S;
         if (forced && ++a->flips >= AVOID_FLIP_N) {
@@ -526,6 +537,9 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     if (best_side == 0) { /* no boundary reachable at this speed: away from the obstacle */
         best_yaw = f_atan2(-pg->py, -pg->px);
         best_side = a->side != 0 ? a->side : 1;
+    }
+    if (!a->active || a->side == 0) {
+        a->side_guess = w->prim_n < AVOID_SIDE_N; /* the side is taken now */
     }
     a->active = true;
     a->state = zone == SUR_AVOID_STATE_EMERGENCY ? SUR_AVOID_STATE_EMERGENCY : SUR_AVOID_STATE_AVOID;

@@ -85,6 +85,9 @@
 #define AVOID_STOP_S 1.5f         /* giving way, the robot is taken to stop this far along its course */
 #define AVOID_MATURE_N 10u        /* a moving track of fewer reports starts no manoeuvre but an emergency */
 #define AVOID_STILL_MPS 0.03f    /* ... a track slower than this is still (acted on, young or not) */
+#define AVOID_SIDE_N 40u          /* a side taken on a track of fewer reports is revised (once, while
+                                   * it has AVOID_MATURE_N to this many) */
+#define AVOID_CROSS_SIDE_MPS 0.015f /* ... to pass behind it when it crosses faster than this */
 #define AVOID_FLIP_N 3u           /* ... or it is blocked and the other free for this many updates */
 
 enum { AVOID_MODE_NONE = 0, AVOID_MODE_TIMING = 1, AVOID_MODE_IMMEDIATE = 2 };
@@ -145,6 +148,7 @@ typedef struct {
     uint8_t occ_id;              /* the obstacle occupying it */
     uint16_t manoeuvres;         /* manoeuvres started since init */
     uint8_t flips;               /* updates in a row that wanted the other side */
+    bool side_guess;             /* the side was taken on a young track: revised once it is known */
     avoid_work_t w;
 } avoid_t;
 
