@@ -254,8 +254,8 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
                                      "des_speed": 0.15})
 
     def swim(reports):
-        """(n, vy) per update, the obstacle 1.5 m ahead and 0.3 m to the right of the course
-        (y -0.3), flagged static: the sides the manoeuvre had."""
+        """(n, vy) per update, the obstacle 1.5 m ahead and 0.3 m to the left of the course
+        (y -0.3; +y is right, avoid.h), flagged static: the sides the manoeuvre had."""
         a = ffi.new("avoid_t *")
         u.lib.avoid_init(a)
         sides = []
@@ -268,12 +268,12 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
             sides.append(a.side)
         return sides
 
-    # still at first (5 reports): the side nearer the course, left of it (+1, +yaw), where the
-    # obstacle goes
+    # still at first (5 reports): the side nearer the course, right of it (+1, towards +yaw),
+    # where the obstacle goes
     young = [(5, 0.0), (8, 0.005)]
     assert swim(young) == [1, 1]
-    # the track matures, 0.025 m/s across to the left: behind it (right), at the first update
-    # that says so, and kept after, whatever the velocity does
+    # the track matures, 0.025 m/s across to the right: behind it (left, -1), at the first
+    # update that says so, and kept after, whatever the velocity does
     later = [(11, 0.025), (14, 0.025), (17, -0.03), (20, -0.03), (23, -0.03), (26, 0.0), (29, 0.04), (45, -0.04)]
     assert swim(young + later) == [1, 1, -1, -1, -1, -1, -1, -1, -1, -1]
     # slower across than AVOID_CROSS_SIDE_MPS while the track has 10-39 reports: kept
@@ -281,7 +281,8 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     assert set(swim(young + slow)) == {1}
     # a side taken on a track of AVOID_SIDE_N reports or more is the usual hysteresis's: kept
     assert set(swim([(40, 0.0), (43, 0.025), (46, 0.04), (49, 0.04)])) == {1}
-    # only with both sides free: a wall on the right (the work volume's edge 0.2 m away)
+    # only with both sides free: a wall on the left, behind the obstacle (the work volume's
+    # edge 0.2 m away)
     c.y_min = -0.2
     assert set(swim(young + later[:3])) == {1}
     c.y_min = -5
