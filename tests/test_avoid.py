@@ -253,20 +253,26 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1.0, "des_y": 0.0, "des_yaw": 0.0,
                                      "des_speed": 0.15})
 
-    def swim(reports):
-        """(n, vy) per update, the obstacle 1.5 m ahead and 0.3 m to the left of the course
-        (y -0.3; +y is right, avoid.h), flagged static: the sides the manoeuvre had."""
+    def updates(reports, at=(1.5, -0.3)):
+        """(n, vy) per update, the obstacle at `at` (by default 1.5 m ahead and 0.3 m to the
+        left of the course; +y is right, avoid.h), flagged static: (active, state, side) after
+        each update."""
         a = ffi.new("avoid_t *")
         u.lib.avoid_init(a)
-        sides = []
+        got = []
         for k, (n, vy) in enumerate(reports):
             tab = ffi.new("obst_table_t *")
             u.lib.obst_init(tab)
-            put_obstacle(tab, 0, 1.5, -0.3, 0.2, 0.0, vy, sv=0.02, t_ms=k * 80, n=n, flags=0)
+            put_obstacle(tab, 0, at[0], at[1], 0.2, 0.0, vy, sv=0.02, t_ms=k * 80, n=n, flags=0)
             u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
-            assert a.active and a.state == 2
-            sides.append(a.side)
-        return sides
+            got.append((a.active, a.state, a.side))
+        return got
+
+    def swim(reports):
+        """The sides of a manoeuvre (state avoid) on those reports."""
+        got = updates(reports)
+        assert all(act and st == 2 for act, st, _ in got)
+        return [sd for _, _, sd in got]
 
     # still at first (5 reports): the side nearer the course, right of it (+1, towards +yaw),
     # where the obstacle goes
@@ -287,16 +293,7 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     assert set(swim(young + later[:3])) == {1}
     c.y_min = -5
     # not in an emergency (no time for second thoughts): the obstacle 0.45 m ahead
-    a = ffi.new("avoid_t *")
-    u.lib.avoid_init(a)
-    got = []
-    for k, (n, vy) in enumerate(young + later[:3]):
-        tab = ffi.new("obst_table_t *")
-        u.lib.obst_init(tab)
-        put_obstacle(tab, 0, 0.45, -0.15, 0.2, 0.0, vy, sv=0.02, t_ms=k * 80, n=n, flags=0)
-        u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
-        got.append((a.state, a.side))
-    assert got == [(3, 1)] * 5
+    assert [(st, sd) for _, st, sd in updates(young + later[:3], at=(0.45, -0.15))] == [(3, 1)] * 5
 
 
 def test_occupied_target_is_skipped_after_confirmation(u):

@@ -329,10 +329,10 @@ def replay_start(run: Run, t: float, window_s: float) -> float:
     last report of being clear before it, so that a manoeuvre in progress is replayed from its
     start (the run's start if the robot never reported clear)."""
     t0 = max(run.pos[0, 0], t - window_s)
-    i = bisect.bisect_right(run.reports, t0, key=_t)
+    at = i = bisect.bisect_right(run.reports, t0, key=_t)
     while i > 0 and run.reports[i - 1][1] not in IDLE_STATES:
         i -= 1
-    if i == bisect.bisect_right(run.reports, t0, key=_t):
+    if i == at:
         return t0                      # clear at t0 (or nothing reported before it)
     return run.reports[i - 1][0] if i > 0 else float(run.pos[0, 0])
 
