@@ -43,3 +43,37 @@ def test_the_requested_variant_is_the_one_running(native_robot):
     assert Path(mod.__file__).parent == native_build.VARIANTS[variant]["dir"]
     has_asan = hasattr(ctypes.CDLL(None), "__asan_init")
     assert has_asan == (variant == "asan")
+
+
+def test_concurrent_builds_build_once_and_never_overlap(tmp_path, monkeypatch):
+    """A campaign's workers each power on a native backend; after a source changed, two of
+    them rebuilt at once and one loaded the other's half-written extension ("file too
+    short", 3 of 300 trials failed). The build runs under a lock on the variant's directory
+    and the second caller, waiting on it, finds the extension up to date."""
+    import threading
+    import time
+
+    built = []
+    state = {"fresh": False, "inside": 0, "overlap": False}
+    monkeypatch.setitem(native_build.VARIANTS, "t", {"dir": tmp_path, "module": "_t"})
+    monkeypatch.setattr(native_build, "ensure_generated", lambda: None)
+    monkeypatch.setattr(native_build, "up_to_date", lambda variant: state["fresh"])
+    monkeypatch.setattr(native_build, "built_module", lambda variant: tmp_path / "_t.so")
+
+    def fake_build(v, out):
+        state["inside"] += 1
+        state["overlap"] |= state["inside"] > 1
+        time.sleep(0.3)
+        built.append(out)
+        state["fresh"] = True
+        state["inside"] -= 1
+        return out / "_t.so"
+
+    monkeypatch.setattr(native_build, "_build_locked", fake_build)
+    threads = [threading.Thread(target=native_build.build, args=("t",)) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert not any(t.is_alive() for t in threads)
+    assert built == [tmp_path] and not state["overlap"]

@@ -11,9 +11,13 @@ cdef is read from the port's own header, firmware/atmega2560/port/native/native.
 from __future__ import annotations
 
 import argparse
+import fcntl
+import os
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -90,14 +94,29 @@ def up_to_date(variant: str) -> bool:
 
 
 def build(variant: str = "plain", force: bool = False) -> Path:
-    """Builds the variant if anything changed; returns the extension's path."""
+    """Builds the variant if anything changed; returns the extension's path.
+
+    Safe to call from several processes at once (a campaign's workers each power on a
+    backend): one builds under a lock on the variant's directory, the others wait and find
+    it up to date; the new extension is moved into place whole, so no process loads a
+    half-written one (two workers rebuilding at once after a source changed failed trials
+    with "file too short")."""
     ensure_generated()
     if not force and up_to_date(variant):
         return built_module(variant)
-    from cffi import FFI
-
     v = VARIANTS[variant]
     out: Path = v["dir"]
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not force and up_to_date(variant):
+            return built_module(variant)
+        return _build_locked(v, out)
+
+
+def _build_locked(v: dict, out: Path) -> Path:
+    from cffi import FFI
+
     obj_dir = out / "obj"
     obj_dir.mkdir(parents=True, exist_ok=True)
     incs = include_flags()
@@ -114,10 +133,19 @@ def build(variant: str = "plain", force: bool = False) -> Path:
     ffi.cdef(cdef_text())
     ffi.set_source(v["module"], '#include "native.h"', include_dirs=[str(FW / "port" / "native")],
                    extra_objects=[str(lib)], extra_compile_args=v["cflags"], extra_link_args=v["ldflags"] + ["-lm"])
-    for old in out.glob(v["module"] + "*.so"):
-        old.unlink()
-    ffi.compile(tmpdir=str(out), verbose=False)
-    return built_module(variant)
+    tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=out))
+    try:
+        ffi.compile(tmpdir=str(tmp), verbose=False)
+        new = sorted(tmp.glob(v["module"] + "*.so"))
+        if not new:
+            raise RuntimeError(f"cffi built no {v['module']}*.so in {tmp}")
+        for old in out.glob(v["module"] + "*.so"):
+            if old.name != new[0].name:
+                old.unlink()
+        os.replace(new[0], out / new[0].name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out / new[0].name
 
 
 def main(argv=None) -> int:
