@@ -296,6 +296,49 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     assert [(st, sd) for _, st, sd in updates(young + later[:3], at=(0.45, -0.15))] == [(3, 1)] * 5
 
 
+def test_in_an_emergency_a_moving_obstacle_is_escaped_on_the_side_taken(u):
+    """turning at 0.15 m/s: the obstacle turned at the robot at the robot's own speed, 1.1 m
+    away. The robot took a side in an emergency and turned to it; that side's boundary then
+    went out of reach (an obstacle as fast as the robot), the other was free, and after
+    AVOID_FLIP_N updates the hysteresis turned the robot back, through the obstacle's path,
+    where it was caught (11 of 16 collisions read). In an emergency with a moving (DYNAMIC)
+    obstacle the side taken against it is kept; elsewhere the hysteresis is as before."""
+    ffi = u.ffi
+
+    def sides(x0, flags, n=8, first=None):
+        """Head-on at the robot's speed from x0 (0.05 m off the course): the side of the first
+        update, then a wall on that side (the work volume's edge 0.05 m away: that side
+        blocked, the other free): (state, side) after each update. first: (id, flags) of the
+        obstacle in the first update when it is another one than the rest's (id 0)."""
+        c = cfg(u, mode=2)
+        a = ffi.new("avoid_t *")
+        u.lib.avoid_init(a)
+        r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1.0, "des_y": 0.0, "des_yaw": 0.0,
+                                         "des_speed": 0.15})
+        got = []
+        for k in range(n):
+            tab = ffi.new("obst_table_t *")
+            u.lib.obst_init(tab)
+            oid, fl = first if first and k == 0 else (0, flags)
+            put_obstacle(tab, 0, x0, 0.05, 0.2, -0.15, 0.0, sv=0.02, t_ms=k * 80, oid=oid, flags=fl)
+            u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
+            got.append((a.state, a.side))
+            if k == 0:
+                assert a.w.s_t[0] >= 20.0 and a.w.s_t[1] >= 20.0   # both sides free at first
+                c.y_min, c.y_max = (-0.05, 5.0) if a.side < 0 else (-5.0, 0.05)
+        return got
+
+    # 1.0 m away, 1.7 s to the zone, a turn of 3.0 s: an emergency; the side taken first is
+    # left (-1), away from the obstacle's 0.05 m offset
+    assert sides(1.0, flags=1) == [(3, -1)] * 8                       # moving: kept
+    assert sides(1.0, flags=0) == [(3, -1)] * 3 + [(3, 1)] * 5         # flagged static: flipped
+    # 2.5 m away, not an emergency: the moving one's side flips after AVOID_FLIP_N updates
+    assert sides(2.5, flags=1) == [(2, -1)] * 3 + [(2, 1)] * 5
+    # the side was taken against another obstacle (a static one, id 7; Figs. 32-33: S1, then
+    # D3 in an emergency): the usual hysteresis
+    assert sides(1.0, flags=1, first=(7, 0)) == [(3, -1)] * 3 + [(3, 1)] * 5
+
+
 def test_occupied_target_is_skipped_after_confirmation(u):
     ffi = u.ffi
     c = cfg(u)

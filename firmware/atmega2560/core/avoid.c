@@ -430,12 +430,19 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
         want = behind;
     }
     /* hysteresis: a manoeuvre keeps its side unless that side is blocked while the other is
-     * free for AVOID_FLIP_N updates in a row */
+     * free for AVOID_FLIP_N updates in a row; in an emergency with a moving obstacle, always
+     * (the other side is across its path: an obstacle that turned at the robot at its own
+     * speed, 0.15 m/s, left the side turned to without a boundary velocity, and the robot,
+     * turning back to the other, was caught in 11 of 16 runs; docs/avoidance.md). Only a side
+     * taken against this obstacle: one taken against a static one that a moving one then
+     * came upon held the robot on the moving one's path (Figs. 32-33, D3 after S1) */
     int8_t best_side = want;
+    bool keep = a->state == SUR_AVOID_STATE_EMERGENCY && a->side_id == w->prim_id
+                && (w->prim_flags & SUR_OBSTACLE_FLAGS_DYNAMIC);
     if (a->active && a->side != 0 && want != 0 && want != a->side && !revise) {
         uint8_t jc = a->side > 0 ? 1u : 0u, jw = want > 0 ? 1u : 0u;
         bool forced = s_t[jc] < AVOID_HORIZON_S && s_t[jw] >= AVOID_HORIZON_S;
-        if (forced && ++a->flips >= AVOID_FLIP_N) {
+        if (!keep && forced && ++a->flips >= AVOID_FLIP_N) {
             a->flips = 0;
         } else {
             best_side = a->side;
@@ -540,6 +547,9 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     }
     if (!a->active || a->side == 0) {
         a->side_guess = w->prim_n < AVOID_SIDE_N; /* the side is taken now */
+    }
+    if (!a->active || a->side != best_side) {
+        a->side_id = w->prim_id;
     }
     a->active = true;
     a->state = zone == SUR_AVOID_STATE_EMERGENCY ? SUR_AVOID_STATE_EMERGENCY : SUR_AVOID_STATE_AVOID;

@@ -149,6 +149,7 @@ typedef struct {
     uint16_t manoeuvres;         /* manoeuvres started since init */
     uint8_t flips;               /* updates in a row that wanted the other side */
     bool side_guess;             /* the side was taken on a young track: revised once it is known */
+    uint8_t side_id;             /* the camera's id of the obstacle the side was taken against */
     avoid_work_t w;
 } avoid_t;
 
