@@ -104,6 +104,7 @@ typedef struct {
     uint8_t occ_id;
     uint16_t manoeuvres;
     uint8_t flips;
+    uint8_t side_id;
     avoid_work_t w;
     ...;
 } avoid_t;
