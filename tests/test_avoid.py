@@ -247,23 +247,25 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     2,700 trials at 0.05 m/s). A side taken on a track of fewer than AVOID_SIDE_N reports is
     revised once, while the track has AVOID_MATURE_N to AVOID_SIDE_N reports: behind the
     obstacle when it crosses the course faster than AVOID_CROSS_SIDE_MPS (0.015 m/s) and both
-    sides are free, in a manoeuvre that is not an emergency."""
+    sides are free, in a manoeuvre that is not an emergency, on the track the side was taken
+    against."""
     ffi = u.ffi
     c = cfg(u, mode=2)
     r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1.0, "des_y": 0.0, "des_yaw": 0.0,
                                      "des_speed": 0.15})
 
     def updates(reports, at=(1.5, -0.3)):
-        """(n, vy) per update, the obstacle at `at` (by default 1.5 m ahead and 0.3 m to the
-        left of the course; +y is right, avoid.h), flagged static: (active, state, side) after
-        each update."""
+        """(n, vy) or (n, vy, camera id) per update, the obstacle at `at` (by default 1.5 m
+        ahead and 0.3 m to the left of the course; +y is right, avoid.h), flagged static:
+        (active, state, side) after each update."""
         a = ffi.new("avoid_t *")
         u.lib.avoid_init(a)
         got = []
-        for k, (n, vy) in enumerate(reports):
+        for k, (n, vy, *oid) in enumerate(reports):
             tab = ffi.new("obst_table_t *")
             u.lib.obst_init(tab)
-            put_obstacle(tab, 0, at[0], at[1], 0.2, 0.0, vy, sv=0.02, t_ms=k * 80, n=n, flags=0)
+            put_obstacle(tab, 0, at[0], at[1], 0.2, 0.0, vy, sv=0.02, t_ms=k * 80, n=n, flags=0,
+                         oid=oid[0] if oid else 0)
             u.lib.avoid_update(a, c, tab, r, 3.0, 0.0, 0.2, 0.2, k * 80, 0.08)
             got.append((a.active, a.state, a.side))
         return got
@@ -287,6 +289,10 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     assert set(swim(young + slow)) == {1}
     # a side taken on a track of AVOID_SIDE_N reports or more is the usual hysteresis's: kept
     assert set(swim([(40, 0.0), (43, 0.025), (46, 0.04), (49, 0.04)])) == {1}
+    # only on the track the side was taken against: the camera re-tracked the obstacle (a
+    # new id, a young track) and the new track's velocity noise said crossing (S1 of Figs.
+    # 32-33, seeds 51 and 52; head-on at sigma_v 0.05, seeds 8 and 282): kept
+    assert set(swim(young + [(n, vy, 9) for n, vy in later])) == {1}
     # only with both sides free: a wall on the left, behind the obstacle (the work volume's
     # edge 0.2 m away)
     c.y_min = -0.2

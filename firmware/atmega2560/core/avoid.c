@@ -422,9 +422,12 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
      * track is known: behind an obstacle that crosses the course while both sides are free
      * (a slow crossing one, its velocity under twice its sigma, was passed ahead of, lost
      * from view and met on the way back to the track; docs/avoidance.md). Not in an
-     * emergency: there is no time for second thoughts. */
-    bool revise = a->state == SUR_AVOID_STATE_AVOID && a->side_guess && w->prim_n >= AVOID_MATURE_N
-                  && w->prim_n < AVOID_SIDE_N && f0 && f1 && f_abs(cr) > AVOID_CROSS_SIDE_MPS;
+     * emergency: there is no time for second thoughts. Only on the track the side was taken
+     * against: a re-tracked obstacle's young track is the camera's first guess again (S1's
+     * noise revised its side in Figs. 32-33, a head-on one's at sigma_v 0.05) */
+    bool revise = a->state == SUR_AVOID_STATE_AVOID && a->side_guess && a->side_id == w->prim_id
+                  && w->prim_n >= AVOID_MATURE_N && w->prim_n < AVOID_SIDE_N && f0 && f1
+                  && f_abs(cr) > AVOID_CROSS_SIDE_MPS;
     if (revise) {
         a->side_guess = false;
         want = behind;
