@@ -63,6 +63,7 @@ TRACK_S = 0.1                   # app.c: one SUR_TRACK every 5th step, the used 
 TRACK_SLACK_S = 0.06
 MISSION_STATE_ACTIVE = 3
 IDLE_STATES = (0,)             # SUR_AVOIDANCE: clear (no obstacle in conflict)
+EMERGENCY = 3                  # SUR_AVOIDANCE: emergency (sur.xml SUR_AVOID_STATE_EMERGENCY)
 LOS_MIN_M = 0.05                # guide.h: nearer than this the line of sight keeps its heading
 NEAR_M = 2.5                    # true obstacles this near the robot are listed (obst.h OBST_VIEW_FAR_M)
 # the parameters the replay needs (avoid_cfg_t and the guidance's speed)
@@ -401,8 +402,8 @@ def replay(run: Run, t: float, window_s: float = 10.0) -> list[Step]:
             geo.append((bool(g.in_way), g.px, g.py, g.r, g.rv, bool(w.conflicts >> e.slot & 1) and active))
         sides = tuple((w.s_yaw[j], w.s_t[j]) if w.s_t[j] > -2.0 else None for j in (0, 1))
         steps.append(Step(t=s, active=active, seq=seq, robot=(x, y, z, yaw, rate), des=des, state=int(av.state),
-                          side=int(av.side), side_id=int(av.side_id), obst_id=int(av.obst_id), t_zone=av.t_zone, t_left=av.t_left,
-                          t_right=av.t_right, yaw_cmd=av.yaw_cmd, clearance=av.clearance_m, flips=int(av.flips),
+                          side=int(av.side), side_id=int(av.side_id), obst_id=int(av.obst_id), t_zone=av.t_zone,
+                          t_left=av.t_left, t_right=av.t_right, yaw_cmd=av.yaw_cmd, clearance=av.clearance_m, flips=int(av.flips),
                           t_end_s=av.t_end_s, entries=entries, geo=geo,
                           sides=sides if active and av.state != 0 else (None, None), prim=int(w.prim),
                           skip=bool(w.skip)))
@@ -549,7 +550,7 @@ def explain(run: Run, steps: list[Step], window_s: float) -> str:
                                 for nm, c in zip(("left", "right"), first.sides))
                 w(f"  side {sd}: taken at {first.t:.2f} s ({how} then), kept since (the side's hysteresis: "
                   f"it changes only when blocked while the other is free for {int(k['AVOID_FLIP_N'])} updates)\n")
-            if s.state == 3 and pe is not None and pe.dynamic and s.side_id == s.obst_id:
+            if s.state == EMERGENCY and pe is not None and pe.dynamic and s.side_id == s.obst_id:
                 w(f"  in this emergency the side is kept whatever the other offers: it was taken against "
                   f"this moving obstacle (id {s.obst_id}), and the other side is across its path\n")
         if s.flips:

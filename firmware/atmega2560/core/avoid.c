@@ -440,11 +440,11 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
      * taken against this obstacle: one taken against a static one that a moving one then
      * came upon held the robot on the moving one's path (Figs. 32-33, D3 after S1) */
     int8_t best_side = want;
-    bool keep = a->state == SUR_AVOID_STATE_EMERGENCY && a->side_id == w->prim_id
-                && (w->prim_flags & SUR_OBSTACLE_FLAGS_DYNAMIC);
     if (a->active && a->side != 0 && want != 0 && want != a->side && !revise) {
         uint8_t jc = a->side > 0 ? 1u : 0u, jw = want > 0 ? 1u : 0u;
         bool forced = s_t[jc] < AVOID_HORIZON_S && s_t[jw] >= AVOID_HORIZON_S;
+        bool keep = a->state == SUR_AVOID_STATE_EMERGENCY && a->side_id == w->prim_id
+                    && (w->prim_flags & SUR_OBSTACLE_FLAGS_DYNAMIC);
         if (!keep && forced && ++a->flips >= AVOID_FLIP_N) {
             a->flips = 0;
         } else {
@@ -548,11 +548,11 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
         best_yaw = f_atan2(-pg->py, -pg->px);
         best_side = a->side != 0 ? a->side : 1;
     }
-    if (!a->active || a->side == 0) {
-        a->side_guess = w->prim_n < AVOID_SIDE_N; /* the side is taken now */
-    }
-    if (!a->active || a->side != best_side) {
+    if (!a->active || a->side != best_side) { /* the side is taken now (best_side != 0 here) */
         a->side_id = w->prim_id;
+        if (!a->active || a->side == 0) {
+            a->side_guess = w->prim_n < AVOID_SIDE_N; /* a first side, not a flip */
+        }
     }
     a->active = true;
     a->state = zone == SUR_AVOID_STATE_EMERGENCY ? SUR_AVOID_STATE_EMERGENCY : SUR_AVOID_STATE_AVOID;
