@@ -248,20 +248,23 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     revised once, while the track has AVOID_MATURE_N to AVOID_SIDE_N reports: behind the
     obstacle when it crosses the course faster than AVOID_CROSS_SIDE_MPS (0.015 m/s) and both
     sides are free, in a manoeuvre that is not an emergency, on the track the side was taken
-    against."""
+    against; when it changes the side (a revision that agrees is not spent), and not a side
+    taken on a velocity across beyond the cone's inflation."""
     ffi = u.ffi
     c = cfg(u, mode=2)
     r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1.0, "des_y": 0.0, "des_yaw": 0.0,
                                      "des_speed": 0.15})
 
-    def updates(reports, at=(1.5, -0.3)):
+    def updates(reports, at=(1.5, -0.3), y_min=-5.0, wall_first=None):
         """(n, vy) or (n, vy, camera id) per update, the obstacle at `at` (by default 1.5 m
         ahead and 0.3 m to the left of the course; +y is right, avoid.h), flagged static:
-        (active, state, side) after each update."""
+        (active, state, side) after each update. y_min: the work volume's edge on the left,
+        wall_first: in the first update only."""
         a = ffi.new("avoid_t *")
         u.lib.avoid_init(a)
         got = []
         for k, (n, vy, *oid) in enumerate(reports):
+            c.y_min = wall_first if wall_first is not None and k == 0 else y_min
             tab = ffi.new("obst_table_t *")
             u.lib.obst_init(tab)
             put_obstacle(tab, 0, at[0], at[1], 0.2, 0.0, vy, sv=0.02, t_ms=k * 80, n=n, flags=0,
@@ -270,9 +273,9 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
             got.append((a.active, a.state, a.side))
         return got
 
-    def swim(reports):
+    def swim(reports, **kw):
         """The sides of a manoeuvre (state avoid) on those reports."""
-        got = updates(reports)
+        got = updates(reports, **kw)
         assert all(act and st == 2 for act, st, _ in got)
         return [sd for _, _, sd in got]
 
@@ -284,6 +287,18 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     # update that says so, and kept after, whatever the velocity does
     later = [(11, 0.025), (14, 0.025), (17, -0.03), (20, -0.03), (23, -0.03), (26, 0.0), (29, 0.04), (45, -0.04)]
     assert swim(young + later) == [1, 1, -1, -1, -1, -1, -1, -1, -1, -1]
+    # the revision is spent on a change only: a track that first says the side taken is
+    # behind it (0.025 m/s to the left, under AVOID_CROSS_MPS), then the other way, is revised
+    # at the first update that says so (cross90_right at sigma_v 0.05, seeds 30 and 184)
+    agree = [(11, -0.025), (14, -0.02), (17, 0.025), (20, -0.03), (23, 0.0)]
+    assert swim(young + agree) == [1, 1, 1, 1, -1, -1, -1]
+    # a side taken on a velocity across the course beyond the cone's inflation (0.06 m/s,
+    # r_v = 2 x 0.02) is known, not a guess: behind it, kept when noise says the other way
+    # (cross90_left at sigma_v 0.05, seed 226: taken at 0.21 m/s across, turned ahead of it)
+    assert swim([(10, 0.06), (12, -0.03), (15, -0.03), (18, -0.03)]) == [-1] * 4
+    # ... but a side taken ahead of it (behind it blocked then: the work volume's edge 0.2 m
+    # to the left) is still a guess, revised behind it when both sides are free
+    assert swim([(10, 0.06), (12, 0.06), (15, 0.06)], wall_first=-0.2) == [1, -1, -1]
     # slower across than AVOID_CROSS_SIDE_MPS while the track has 10-39 reports: kept
     slow = [(n, 0.01) for n in range(10, 40, 3)] + [(45, 0.04), (50, 0.04)]
     assert set(swim(young + slow)) == {1}
@@ -295,9 +310,7 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     assert set(swim(young + [(n, vy, 9) for n, vy in later])) == {1}
     # only with both sides free: a wall on the left, behind the obstacle (the work volume's
     # edge 0.2 m away)
-    c.y_min = -0.2
-    assert set(swim(young + later[:3])) == {1}
-    c.y_min = -5
+    assert set(swim(young + later[:3], y_min=-0.2)) == {1}
     # not in an emergency (no time for second thoughts): the obstacle 0.45 m ahead
     assert [(st, sd) for _, st, sd in updates(young + later[:3], at=(0.45, -0.15))] == [(3, 1)] * 5
 

@@ -424,10 +424,12 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
      * from view and met on the way back to the track; docs/avoidance.md). Not in an
      * emergency: there is no time for second thoughts. Only on the track the side was taken
      * against: a re-tracked obstacle's young track is the camera's first guess again (S1's
-     * noise revised its side in Figs. 32-33, a head-on one's at sigma_v 0.05) */
+     * noise revised its side in Figs. 32-33, a head-on one's at sigma_v 0.05). Spent only on
+     * a change: a young track that first said the side taken was behind it had the revision
+     * used up on that, and at sigma_v 0.05 its next reports said the other way */
     bool revise = a->state == SUR_AVOID_STATE_AVOID && a->side_guess && a->side_id == w->prim_id
                   && w->prim_n >= AVOID_MATURE_N && w->prim_n < AVOID_SIDE_N && f0 && f1
-                  && f_abs(cr) > AVOID_CROSS_SIDE_MPS;
+                  && f_abs(cr) > AVOID_CROSS_SIDE_MPS && behind != a->side;
     if (revise) {
         a->side_guess = false;
         want = behind;
@@ -551,7 +553,11 @@ static void decide(avoid_t *a, const avoid_cfg_t *c)
     if (!a->active || a->side != best_side) { /* the side is taken now (best_side != 0 here) */
         a->side_id = w->prim_id;
         if (!a->active || a->side == 0) {
-            a->side_guess = w->prim_n < AVOID_SIDE_N; /* a first side, not a flip */
+            /* a first side, not a flip; a guess on a young track, unless it is behind an
+             * obstacle crossing faster than the cone's inflation (at sigma_v 0.05 a revision
+             * on later noise turned the robot from behind one taken at 0.21 m/s across, sigma
+             * 0.075, to ahead of it) */
+            a->side_guess = w->prim_n < AVOID_SIDE_N && !(best_side == behind && f_abs(cr) > pg->rv);
         }
     }
     a->active = true;

@@ -148,7 +148,8 @@ typedef struct {
     uint8_t occ_id;              /* the obstacle occupying it */
     uint16_t manoeuvres;         /* manoeuvres started since init */
     uint8_t flips;               /* updates in a row that wanted the other side */
-    bool side_guess;             /* the side was taken on a young track: revised once it is known */
+    bool side_guess;             /* the side was taken on a young track (not behind one crossing faster
+                                  * than the cone's inflation): revised once it is known */
     uint8_t side_id;             /* the camera's id of the obstacle the side was taken against */
     avoid_work_t w;
 } avoid_t;
