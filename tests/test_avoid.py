@@ -249,7 +249,7 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     obstacle when it crosses the course faster than AVOID_CROSS_SIDE_MPS (0.015 m/s) and both
     sides are free, in a manoeuvre that is not an emergency, on the track the side was taken
     against; when it changes the side (a revision that agrees is not spent), and not a side
-    taken on a velocity across beyond the cone's inflation."""
+    taken behind an obstacle crossing faster than the cone's velocity inflation."""
     ffi = u.ffi
     c = cfg(u, mode=2)
     r = ffi.new("avoid_robot_t *", {"x": 0, "y": 0, "z": 0.2, "des_x": 1.0, "des_y": 0.0, "des_yaw": 0.0,
@@ -292,8 +292,8 @@ def test_a_side_taken_on_a_young_track_is_revised_once_behind_a_crossing_obstacl
     # at the first update that says so (cross90_right at sigma_v 0.05, seeds 30 and 184)
     agree = [(11, -0.025), (14, -0.02), (17, 0.025), (20, -0.03), (23, 0.0)]
     assert swim(young + agree) == [1, 1, 1, 1, -1, -1, -1]
-    # a side taken on a velocity across the course beyond the cone's inflation (0.06 m/s,
-    # r_v = 2 x 0.02) is known, not a guess: behind it, kept when noise says the other way
+    # a side taken behind an obstacle crossing faster than the cone's inflation (0.06 m/s,
+    # r_v = 2 x 0.02) is known, not a guess: kept when noise says the other way
     # (cross90_left at sigma_v 0.05, seed 226: taken at 0.21 m/s across, turned ahead of it)
     assert swim([(10, 0.06), (12, -0.03), (15, -0.03), (18, -0.03)]) == [-1] * 4
     # ... but a side taken ahead of it (behind it blocked then: the work volume's edge 0.2 m

@@ -403,8 +403,8 @@ def replay(run: Run, t: float, window_s: float = 10.0) -> list[Step]:
         sides = tuple((w.s_yaw[j], w.s_t[j]) if w.s_t[j] > -2.0 else None for j in (0, 1))
         steps.append(Step(t=s, active=active, seq=seq, robot=(x, y, z, yaw, rate), des=des, state=int(av.state),
                           side=int(av.side), side_id=int(av.side_id), obst_id=int(av.obst_id), t_zone=av.t_zone,
-                          t_left=av.t_left, t_right=av.t_right, yaw_cmd=av.yaw_cmd, clearance=av.clearance_m, flips=int(av.flips),
-                          t_end_s=av.t_end_s, entries=entries, geo=geo,
+                          t_left=av.t_left, t_right=av.t_right, yaw_cmd=av.yaw_cmd, clearance=av.clearance_m,
+                          flips=int(av.flips), t_end_s=av.t_end_s, entries=entries, geo=geo,
                           sides=sides if active and av.state != 0 else (None, None), prim=int(w.prim),
                           skip=bool(w.skip)))
         was_active = active
